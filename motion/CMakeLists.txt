@@ -1,0 +1,8 @@
+# The pure algorithm library: Eigen publicly, OpenCV privately, nothing of I/O.
+add_library(ambulo_motion
+  core/status.cc
+  core/session.cc
+)
+target_include_directories(ambulo_motion PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ambulo_motion PUBLIC Eigen3::Eigen PRIVATE ambulo_opencv)
+ambulo_target_warnings(ambulo_motion)
