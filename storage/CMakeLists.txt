@@ -1,1 +1,2 @@
-# populated by later commits
+add_subdirectory(format)
+add_subdirectory(db)

@@ -1,1 +1,3 @@
-# populated by later commits
+include(GoogleTest)
+# Test tree: one executable per area, discovered by ctest.
+add_subdirectory(storage)

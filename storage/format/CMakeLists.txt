@@ -1,0 +1,1 @@
+# Session directories and the chunk codec (owned by the format work; sources added there).
