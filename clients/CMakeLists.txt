@@ -1,1 +1,2 @@
-# populated by later commits
+add_subdirectory(activity)
+add_subdirectory(context)

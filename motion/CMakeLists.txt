@@ -1,4 +1,5 @@
 # The pure algorithm library: Eigen publicly, OpenCV privately, nothing of I/O.
+# Each area folder adds its sources with target_sources(ambulo_motion PRIVATE ...).
 add_library(ambulo_motion
   core/status.cc
   core/session.cc
@@ -6,3 +7,7 @@ add_library(ambulo_motion
 target_include_directories(ambulo_motion PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ambulo_motion PUBLIC Eigen3::Eigen PRIVATE ambulo_opencv)
 ambulo_target_warnings(ambulo_motion)
+
+add_subdirectory(activity)
+add_subdirectory(context)
+add_subdirectory(sim)

@@ -1,3 +1,10 @@
 include(GoogleTest)
-# Test tree: one executable per area, discovered by ctest.
+# One folder per area; each owns its CMakeLists.txt.
 add_subdirectory(storage)
+add_subdirectory(format)
+add_subdirectory(db)
+add_subdirectory(gateway)
+add_subdirectory(cli)
+add_subdirectory(motion)
+add_subdirectory(e2e)
+add_subdirectory(bench)

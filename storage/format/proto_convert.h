@@ -8,7 +8,7 @@
 #include "motion/core/session.h"
 #include "motion/core/status.h"
 
-namespace ambulo::services {
+namespace ambulo::storage::format {
 
 ambulo::v1::SessionMetadata ToProto(const motion::SessionMeta& meta);
 ambulo::v1::ImuBlock ToProto(const motion::ImuStream& imu);
@@ -32,4 +32,4 @@ motion::StatusOr<std::vector<motion::HandSample>> FromProto(const ambulo::v1::Ha
 motion::Label FromProto(const ambulo::v1::Label& label);
 motion::StatusOr<motion::Session> FromProto(const ambulo::v1::Session& session);
 
-}  // namespace ambulo::services
+}  // namespace ambulo::storage::format

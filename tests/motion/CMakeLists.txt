@@ -1,0 +1,2 @@
+add_subdirectory(activity)
+add_subdirectory(context)
