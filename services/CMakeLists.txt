@@ -1,1 +1,1 @@
-# populated by later commits
+add_subdirectory(common)

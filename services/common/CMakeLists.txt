@@ -1,0 +1,13 @@
+# Runtime shared by every binary: logs, config, metrics, gRPC bootstrap, status conversion.
+add_library(ambulo_runtime
+  log.cc
+  config.cc
+  status_convert.cc
+  metrics.cc
+  server.cc
+)
+target_include_directories(ambulo_runtime PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ambulo_runtime
+  PUBLIC ambulo_motion ambulo_proto gRPC::grpc++ CLI11::CLI11 prometheus-cpp::pull Threads::Threads
+  PRIVATE gRPC::grpc++_reflection)
+ambulo_target_warnings(ambulo_runtime)
