@@ -8,6 +8,7 @@ set(AMBULO_PROTOS
   ambulo/v1/calibration.proto
   ambulo/v1/trajectory.proto
   ambulo/v1/query.proto
+  grpc/health/v1/health.proto
 )
 add_library(ambulo_proto ${AMBULO_PROTOS})
 target_link_libraries(ambulo_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)

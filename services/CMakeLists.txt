@@ -1,1 +1,5 @@
 add_subdirectory(common)
+add_subdirectory(context)
+add_subdirectory(activity)
+add_subdirectory(calibration)
+add_subdirectory(trajectory)

@@ -1,6 +1,7 @@
 include(GoogleTest)
 # One folder per area; each owns its CMakeLists.txt.
 add_subdirectory(storage)
+add_subdirectory(services)
 add_subdirectory(format)
 add_subdirectory(db)
 add_subdirectory(gateway)

@@ -5,6 +5,8 @@ add_library(ambulo_runtime
   status_convert.cc
   metrics.cc
   server.cc
+  service_main.cc
+  health_client.cc
 )
 target_include_directories(ambulo_runtime PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ambulo_runtime

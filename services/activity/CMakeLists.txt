@@ -1,0 +1,7 @@
+add_library(ambulo_activity_service INTERFACE)
+target_include_directories(ambulo_activity_service INTERFACE ${PROJECT_SOURCE_DIR})
+target_link_libraries(ambulo_activity_service INTERFACE ambulo_runtime ambulo_motion ambulo_proto)
+
+add_executable(ambulo-activity main.cc)
+target_link_libraries(ambulo-activity PRIVATE ambulo_activity_service)
+ambulo_target_warnings(ambulo-activity)

@@ -1,0 +1,7 @@
+add_library(ambulo_calibration_service INTERFACE)
+target_include_directories(ambulo_calibration_service INTERFACE ${PROJECT_SOURCE_DIR})
+target_link_libraries(ambulo_calibration_service INTERFACE ambulo_runtime ambulo_motion ambulo_proto)
+
+add_executable(ambulo-calibration main.cc)
+target_link_libraries(ambulo-calibration PRIVATE ambulo_calibration_service)
+ambulo_target_warnings(ambulo-calibration)

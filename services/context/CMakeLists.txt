@@ -1,0 +1,7 @@
+add_library(ambulo_context_service INTERFACE)
+target_include_directories(ambulo_context_service INTERFACE ${PROJECT_SOURCE_DIR})
+target_link_libraries(ambulo_context_service INTERFACE ambulo_runtime ambulo_motion ambulo_proto)
+
+add_executable(ambulo-context main.cc)
+target_link_libraries(ambulo-context PRIVATE ambulo_context_service)
+ambulo_target_warnings(ambulo-context)

@@ -1,0 +1,7 @@
+add_library(ambulo_trajectory_service INTERFACE)
+target_include_directories(ambulo_trajectory_service INTERFACE ${PROJECT_SOURCE_DIR})
+target_link_libraries(ambulo_trajectory_service INTERFACE ambulo_runtime ambulo_motion ambulo_proto)
+
+add_executable(ambulo-trajectory main.cc)
+target_link_libraries(ambulo-trajectory PRIVATE ambulo_trajectory_service)
+ambulo_target_warnings(ambulo-trajectory)
