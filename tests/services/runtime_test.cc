@@ -146,10 +146,7 @@ INSTANTIATE_TEST_SUITE_P(
                       std::make_pair("ambulo-activity", "ambulo.v1.ActivityService"),
                       std::make_pair("ambulo-calibration", "ambulo.v1.CalibrationService"),
                       std::make_pair("ambulo-trajectory", "ambulo.v1.TrajectoryService")),
-    [](const auto& info) {
-      std::string n = info.param.first.substr(7);
-      return n;
-    });
+    [](const auto& param_info) { return param_info.param.first.substr(7); });
 
 }  // namespace
 }  // namespace ambulo::services
