@@ -1,2 +1,3 @@
 add_subdirectory(activity)
 add_subdirectory(context)
+add_subdirectory(trajectory)
