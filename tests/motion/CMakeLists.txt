@@ -1,3 +1,4 @@
 add_subdirectory(activity)
 add_subdirectory(context)
 add_subdirectory(trajectory)
+add_subdirectory(calibration)

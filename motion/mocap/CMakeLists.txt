@@ -1,0 +1,1 @@
+# sources: target_sources(ambulo_motion PRIVATE ...)
