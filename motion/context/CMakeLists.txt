@@ -6,4 +6,6 @@ target_sources(ambulo_motion PRIVATE
   committee.cc
   metrics.cc
   baseline.cc
+  serialize.cc
+  schedule.cc
 )

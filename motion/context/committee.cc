@@ -191,7 +191,14 @@ StackingModel FitStacking(const std::vector<std::vector<double>>& x, const std::
   for (std::size_t i = 0; i < y.size(); ++i) wsum += (sw[i] = p.stacking_balanced ? 1.0 / counts[y[i]] : 1.0);
   for (double& v : sw) v /= wsum;
   std::vector<double> grad(s.weights.size());
-  const double lr = 2.0;
+  // Gradient descent with step 1/L, L = ½·max‖[x; 1]‖² bounding the softmax loss curvature.
+  double max_norm2 = 1.0;
+  for (const std::vector<double>& xi : x) {
+    double n2 = 1.0;
+    for (double v : xi) n2 += v * v;
+    max_norm2 = std::max(max_norm2, n2);
+  }
+  const double lr = 1.0 / (0.5 * max_norm2 + p.stacking_l2);
   for (int it = 0; it < p.stacking_iterations; ++it) {
     for (std::size_t j = 0; j < grad.size(); ++j) grad[j] = p.stacking_l2 * s.weights[j];
     for (std::size_t i = 0; i < x.size(); ++i) {
@@ -388,22 +395,32 @@ StatusOr<ContextModel> TrainContextModel(const ContextData& data, const ContextP
     model.class_prior[y[i]] += 1.0 / n;
   }
 
-  // Out-of-fold member outputs over contiguous blocks.
+  // Out-of-fold member outputs. Folds are contiguous in time *per class*: each class's windows,
+  // in order, are cut into `folds` blocks, so every fold holds every class while neighbouring
+  // windows (same time of day, same access points) stay on one side.
   const int folds = std::clamp(params.committee.validation_folds, 2, std::max(2, n / 2));
+  std::vector<int> fold_of(n, 0);
+  {
+    std::vector<std::vector<int>> by_class(k);
+    for (int i = 0; i < n; ++i) by_class[y[i]].push_back(i);
+    for (const std::vector<int>& rows : by_class) {
+      for (std::size_t r = 0; r < rows.size(); ++r) {
+        fold_of[rows[r]] = static_cast<int>(r * static_cast<std::size_t>(folds) / rows.size());
+      }
+    }
+  }
   std::vector<Outputs> oof(n);
   for (int f = 0; f < folds; ++f) {
-    const int lo = static_cast<int>(static_cast<long long>(n) * f / folds);
-    const int hi = static_cast<int>(static_cast<long long>(n) * (f + 1) / folds);
     std::vector<int> train_rows;
-    for (int i = 0; i < n; ++i) {
-      if (i < lo || i >= hi) train_rows.push_back(i);
-    }
+    std::vector<int> test_rows;
+    for (int i = 0; i < n; ++i) (fold_of[i] == f ? test_rows : train_rows).push_back(i);
+    if (test_rows.empty() || train_rows.empty()) continue;
     Members m = TrainMembers(data, y, train_rows, k, params);
     std::vector<int> cols;
     if (m.audio) {
       for (int j = 0; j < static_cast<int>(data.audio_names.size()); ++j) cols.push_back(j);
     }
-    for (int i = lo; i < hi; ++i) oof[i] = RunMembers(m.time, m.wifi, m.audio, cols, data.windows[i]);
+    for (int i : test_rows) oof[i] = RunMembers(m.time, m.wifi, m.audio, cols, data.windows[i]);
   }
 
   Members final_members = TrainMembers(data, y, [&] {
