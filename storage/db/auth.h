@@ -39,24 +39,24 @@ motion::Status EnrollPatient(Connection& conn, std::string_view study_id,
                              std::string_view patient_id);
 
 struct NewDevice {
-  std::string patient_id;  // required; created if missing
-  std::string device_id;   // empty: generated ("D" + 12 hex)
-  std::string study_id;    // optional: the patient is enrolled in it (created if missing)
-  std::string timezone;    // optional: IANA zone of the patient
+  std::string patient_id = {};  // required; created if missing
+  std::string device_id = {};   // empty: generated ("D" + 12 hex)
+  std::string study_id = {};    // optional: the patient is enrolled in it (created if missing)
+  std::string timezone = {};    // optional: IANA zone of the patient
 };
 
 struct DeviceCredentials {
-  std::string device_id;
-  std::string patient_id;
-  std::string token;  // plain; shown once, never stored
+  std::string device_id = {};
+  std::string patient_id = {};
+  std::string token = {};  // plain; shown once, never stored
 };
 
 // INVALID_ARGUMENT for an empty patient id, ALREADY_EXISTS if the device id is taken.
 motion::StatusOr<DeviceCredentials> CreateDevice(Connection& conn, const NewDevice& device);
 
 struct DeviceIdentity {
-  std::string device_id;
-  std::string patient_id;
+  std::string device_id = {};
+  std::string patient_id = {};
 };
 
 // UNAUTHENTICATED if the token is unknown or the device was revoked.
@@ -70,7 +70,7 @@ std::optional<Role> ParseRole(std::string_view name);
 
 struct UserCredentials {
   std::int64_t user_id = 0;
-  std::string token;  // plain; shown once
+  std::string token = {};  // plain; shown once
 };
 
 // Creates a user with access to `studies` (created if missing).
@@ -79,9 +79,9 @@ motion::StatusOr<UserCredentials> CreateUser(Connection& conn, std::string_view 
 
 struct UserIdentity {
   std::int64_t user_id = 0;
-  std::string name;
+  std::string name = {};
   Role role = Role::kResearcher;
-  std::vector<std::string> studies;  // sorted
+  std::vector<std::string> studies = {};  // sorted
 };
 
 // UNAUTHENTICATED if the token is unknown or the user was disabled.

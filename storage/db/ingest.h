@@ -27,11 +27,11 @@
 namespace ambulo::storage::db {
 
 struct SessionBegin {
-  std::string session_id;     // UUID text; INVALID_ARGUMENT if not a UUID
-  std::string patient_id;     // must exist (devices create their patient) else FAILED_PRECONDITION
-  std::string device_id;      // the authenticated device
-  std::string start_time;     // RFC 3339, e.g. "2026-12-01T08:00:00Z"
-  std::string metadata_json;  // the session metadata as a JSON object (session.json)
+  std::string session_id = {};     // UUID text; INVALID_ARGUMENT if not a UUID
+  std::string patient_id = {};     // must exist (devices create their patient) else FAILED_PRECONDITION
+  std::string device_id = {};      // the authenticated device
+  std::string start_time = {};     // RFC 3339, e.g. "2026-12-01T08:00:00Z"
+  std::string metadata_json = {};  // the session metadata as a JSON object (session.json)
 };
 
 // Creates the session in state 'receiving'.
@@ -46,13 +46,13 @@ motion::Status BeginSession(Connection& conn, const SessionBegin& begin);
 // gateway has verified it); `data` the encoded chunk.
 struct ChunkRow {
   std::uint64_t seq = 0;
-  std::string stream;     // "imu" | "wifi" | "audio" | "skeleton" | "hand" | "labels"
-  std::string sensor_id;  // IMU sensor id; "" for other streams
+  std::string stream = {};     // "imu" | "wifi" | "audio" | "skeleton" | "hand" | "labels"
+  std::string sensor_id = {};  // IMU sensor id; "" for other streams
   double t_start = 0.0;   // s since session start, first sample
   double t_end = 0.0;     // s, last sample
   std::int32_t n_frames = 0;  // IMU frames (rows for other streams)
-  std::string content_sha256;
-  std::string data;
+  std::string content_sha256 = {};
+  std::string data = {};
 };
 
 enum class ChunkOutcome {
@@ -97,19 +97,19 @@ motion::StatusOr<FinishResult> FinishSession(Connection& conn, std::string_view 
                                              std::uint64_t total_chunks);
 
 struct SessionStatus {
-  std::string session_id;
-  std::string patient_id;
-  std::string device_id;
-  std::string state;                    // "receiving" | "complete"
-  std::string start_time;               // RFC 3339 UTC
-  std::string metadata_json;
-  std::vector<std::uint64_t> held_seqs; // sorted
+  std::string session_id = {};
+  std::string patient_id = {};
+  std::string device_id = {};
+  std::string state = {};                    // "receiving" | "complete"
+  std::string start_time = {};               // RFC 3339 UTC
+  std::string metadata_json = {};
+  std::vector<std::uint64_t> held_seqs = {}; // sorted
   std::uint64_t frames = 0;             // IMU frames held
   std::uint64_t bytes_stored = 0;       // encoded chunk bytes held
   std::uint64_t total_chunks = 0;       // 0 until FinishSession was called
   std::int64_t job_id = 0;              // latest process_session job, 0 if none
-  std::string job_state;                // "queued" | "running" | "done" | "failed" | ""
-  std::string job_error;
+  std::string job_state = {};                // "queued" | "running" | "done" | "failed" | ""
+  std::string job_error = {};
 };
 
 // NOT_FOUND for an unknown session.
@@ -118,13 +118,13 @@ motion::StatusOr<SessionStatus> GetSessionStatus(Connection& conn, std::string_v
 // A stored chunk as read back (export, the pipeline worker).
 struct StoredChunk {
   std::uint64_t seq = 0;
-  std::string stream;
-  std::string sensor_id;
+  std::string stream = {};
+  std::string sensor_id = {};
   double t_start = 0.0;
   double t_end = 0.0;
   std::int32_t n_frames = 0;
-  std::string content_sha256;
-  std::string data;
+  std::string content_sha256 = {};
+  std::string data = {};
 };
 
 // Calls `fn` for every chunk of the session in seq order, reading `batch` chunks per query so

@@ -24,9 +24,9 @@
 namespace ambulo::storage::db {
 
 struct NewJob {
-  std::string kind;              // e.g. "process_session"
-  std::string session_id;        // optional ("" = NULL)
-  std::string patient_id;        // optional ("" = NULL)
+  std::string kind = {};              // e.g. "process_session"
+  std::string session_id = {};        // optional ("" = NULL)
+  std::string patient_id = {};        // optional ("" = NULL)
   std::string payload_json = "{}";
   int max_attempts = 5;
   double delay_s = 0.0;          // run_after = now() + delay_s
@@ -34,15 +34,15 @@ struct NewJob {
 
 struct Job {
   std::int64_t job_id = 0;
-  std::string kind;
-  std::string session_id;  // "" if NULL
-  std::string patient_id;  // "" if NULL
-  std::string payload_json;
-  std::string state;       // "queued" | "running" | "done" | "failed"
+  std::string kind = {};
+  std::string session_id = {};  // "" if NULL
+  std::string patient_id = {};  // "" if NULL
+  std::string payload_json = {};
+  std::string state = {};       // "queued" | "running" | "done" | "failed"
   int attempts = 0;
   int max_attempts = 0;
-  std::string lease_owner;
-  std::string last_error;
+  std::string lease_owner = {};
+  std::string last_error = {};
 };
 
 struct RetryPolicy {

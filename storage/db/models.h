@@ -14,21 +14,21 @@
 namespace ambulo::storage::db {
 
 struct NewModel {
-  std::string kind;                   // e.g. "activity_classifier"
-  std::string version;                // free text, unique per (kind, patient)
-  std::string payload;                // serialized model bytes
+  std::string kind = {};                   // e.g. "activity_classifier"
+  std::string version = {};                // free text, unique per (kind, patient)
+  std::string payload = {};                // serialized model bytes
   std::string training_report_json = "{}";
-  std::string patient_id;             // "" = global model
+  std::string patient_id = {};             // "" = global model
 };
 
 struct ModelRecord {
   std::int64_t model_id = 0;
-  std::string kind;
-  std::string version;
-  std::string payload;
-  std::string training_report_json;
-  std::string patient_id;  // "" = global
-  std::string created_at;  // RFC 3339 UTC
+  std::string kind = {};
+  std::string version = {};
+  std::string payload = {};
+  std::string training_report_json = {};
+  std::string patient_id = {};  // "" = global
+  std::string created_at = {};  // RFC 3339 UTC
   bool active = false;
 };
 
