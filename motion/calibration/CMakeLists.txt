@@ -1,1 +1,4 @@
-# sources: target_sources(ambulo_motion PRIVATE ...)
+# Opportunistic IMU calibration from a camera skeleton, and rectification (thesis ch. 4).
+target_sources(ambulo_motion PRIVATE
+  calibration.cc
+)

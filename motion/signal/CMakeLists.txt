@@ -1,1 +1,5 @@
-# sources: target_sources(ambulo_motion PRIVATE ...)
+# Smoothing and numerical differentiation (thesis ch. 3 and 4).
+target_sources(ambulo_motion PRIVATE
+  rotation.cc
+  smoothing.cc
+)
