@@ -18,4 +18,8 @@ namespace ambulo::storage::format {
 motion::StatusOr<std::string> EncodeChunk(const ambulo::v1::ChunkPayload& payload);
 motion::StatusOr<ambulo::v1::ChunkPayload> DecodeChunk(std::string_view encoded);
 
+// Diagnostics: how an encoded chunk is stored, e.g. "v1 imu frames=10000 t=affine
+// ax=quantized(w=1) ... gz=xor" or "v1 proto". DATA_LOSS for what DecodeChunk would reject.
+motion::StatusOr<std::string> DescribeChunk(std::string_view encoded);
+
 }  // namespace ambulo::storage::format
