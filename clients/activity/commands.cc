@@ -367,7 +367,11 @@ void RegisterActivityCommands(CLI::App& app) {
     auto structure = std::make_shared<std::string>();
     auto rules = std::make_shared<std::string>();
     auto th_err = std::make_shared<double>(0.25);
-    auto max_features = std::make_shared<int>(8);
+    auto max_features = std::make_shared<int>(30);
+    auto tie = std::make_shared<double>(0.01);
+    auto cv_cell = std::make_shared<int>(20);
+    auto test_subjects = std::make_shared<std::string>();
+    auto svm_fit = std::make_shared<int>(25);
     args->Add(cmd, false);
     cmd->add_option("--protocol", *protocol, "loso");
     cmd->add_option("--personalize", *personalize, "seconds per activity for personalization");
@@ -378,6 +382,10 @@ void RegisterActivityCommands(CLI::App& app) {
     cmd->add_option("--rules", *rules, "allowed node rules (gnb,kde_nb,svm_linear,svm_rbf)");
     cmd->add_option("--th-err", *th_err, "largest node error a structure may have");
     cmd->add_option("--max-features", *max_features, "bound of the greedy feature selection");
+    cmd->add_option("--tie-tolerance", *tie, "node candidates this close count as tied");
+    cmd->add_option("--cv-per-cell", *cv_cell, "rows per (subject, class) for node selection");
+    cmd->add_option("--test-subjects", *test_subjects, "only these LOSO folds (development)");
+    cmd->add_option("--svm-fit-per-cell", *svm_fit, "SVM training rows per (subject, class)");
     cmd->callback([=] {
       const auto t0 = std::chrono::steady_clock::now();
       const std::vector<motion::Session> sessions = args->Load();
@@ -426,6 +434,10 @@ void RegisterActivityCommands(CLI::App& app) {
         options.window_length_s = args->window_s;
         options.tree.th_err = *th_err;
         options.tree.max_features = *max_features;
+        options.tree.svm_fit_per_cell = *svm_fit;
+        options.tree.tie_tolerance = *tie;
+        options.tree.cv_per_cell = *cv_cell;
+        options.test_subjects = SplitList(*test_subjects);
         if (!rules->empty()) {
           options.tree.rules.clear();
           for (const std::string& r : SplitList(*rules)) {

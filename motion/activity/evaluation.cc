@@ -123,6 +123,11 @@ StatusOr<LosoResult> RunLoso(const Dataset& data, const LosoOptions& options) {
   };
   for (int g = 0; g < data.num_groups(); ++g) {
     const std::string& subject = data.group_names[static_cast<std::size_t>(g)];
+    if (!options.test_subjects.empty() &&
+        std::find(options.test_subjects.begin(), options.test_subjects.end(), subject) ==
+            options.test_subjects.end()) {
+      continue;
+    }
     const std::vector<int> train = data.RowsNotOfGroup(g);
     const std::vector<int> test = data.RowsOfGroup(g);
     if (test.empty()) continue;

@@ -47,6 +47,7 @@ struct LosoOptions {
   double personalize_s = 0;
   double window_length_s = 2.0;
   PersonalizeOptions personalize;
+  std::vector<std::string> test_subjects;  // empty → every subject is a test fold
   std::function<void(const std::string&)> progress;  // optional log sink (e.g. stderr)
 };
 

@@ -13,6 +13,9 @@ namespace ambulo::motion::activity {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// Greedy selection criterion: error + kLogLossWeight × min(−log p(true class), kLogLossClip).
+constexpr double kLogLossWeight = 0.02;
+constexpr double kLogLossClip = 5.0;
 
 // The node's rows with local labels (child index), grouped by subject.
 struct NodeData {
@@ -221,6 +224,9 @@ std::vector<int> GreedySelect(const Dataset& data, const NodeData& nd,
     double best_f_error = kInf;
     for (int f = 0; f < nf; ++f) {
       if (used[static_cast<std::size_t>(f)]) continue;
+      // Criterion: weighted error plus a small weight on the clipped log loss of the true
+      // class, so that selection keeps adding features that make correct decisions more
+      // confident (more robust for unseen subjects) after the training error reaches zero.
       std::vector<double> wrong(static_cast<std::size_t>(ng), 0.0);
       for (std::size_t i = 0; i < n; ++i) {
         const int g = data.group[static_cast<std::size_t>(nd.rows[i])];
@@ -230,14 +236,19 @@ std::vector<int> GreedySelect(const Dataset& data, const NodeData& nd,
         for (int c = 0; c < nc; ++c) {
           const std::size_t k = static_cast<std::size_t>((g * nc + c) * nf + f);
           const double d = v - mu[k];
-          const double s = acc[i * static_cast<std::size_t>(nc) + static_cast<std::size_t>(c)] +
-                           log_norm[k] - 0.5 * d * d * inv_var[k];
-          if (s > top) {
-            top = s;
+          const double sc = acc[i * static_cast<std::size_t>(nc) + static_cast<std::size_t>(c)] +
+                            log_norm[k] - 0.5 * d * d * inv_var[k];
+          trial[static_cast<std::size_t>(c)] = sc;
+          if (sc > top) {
+            top = sc;
             arg = c;
           }
         }
-        if (arg != nd.labels[i]) wrong[static_cast<std::size_t>(g)] += 1;
+        double z = 0;
+        for (int c = 0; c < nc; ++c) z += std::exp(trial[static_cast<std::size_t>(c)] - top);
+        const double log_loss = top + std::log(z) - trial[static_cast<std::size_t>(nd.labels[i])];
+        wrong[static_cast<std::size_t>(g)] +=
+            (arg != nd.labels[i] ? 1.0 : 0.0) + kLogLossWeight * std::min(log_loss, kLogLossClip);
       }
       double err = 0;
       for (int g : groups) {
@@ -307,6 +318,7 @@ Status TrainNode(const Dataset& data, const NodeData& nd, const TreeTrainOptions
     for (RuleType t : options.rules) {
       if (t == RuleType::kGaussianNb || t == RuleType::kKernelNb) {
         specs.push_back({t, greedy, 0, 0});
+        if (options.nb_try_all_features) specs.push_back({t, all, 0, 0});
       } else {
         add_svms(greedy, t);
         if (options.svm_try_all_features) add_svms(all, t);
@@ -316,6 +328,7 @@ Status TrainNode(const Dataset& data, const NodeData& nd, const TreeTrainOptions
   const NodeData cv = Restrict(nd, SubsampleRows(data, nd.rows, options.cv_per_cell));
   double best = kInf;
   std::size_t best_i = 0;
+  std::vector<double> errors;
   if (specs.size() > 1) {
     for (std::size_t i = 0; i < specs.size(); ++i) {
       StatusOr<double> err = WeightedLosoError(data, cv, specs[i], options);
@@ -324,11 +337,21 @@ Status TrainNode(const Dataset& data, const NodeData& nd, const TreeTrainOptions
         report->candidates.push_back({specs[i].type, static_cast<int>(specs[i].features.size()),
                                       specs[i].c, specs[i].gamma, *err});
       }
+      errors.push_back(*err);
       if (*err < best - 1e-12) {
         best = *err;
         best_i = i;
       }
     }
+    // Among candidates within tie_tolerance of the best, prefer the one with more features:
+    // the inner estimate is optimistic for small feature sets picked on the same subjects.
+    for (std::size_t i = 0; i < specs.size(); ++i) {
+      if (errors[i] <= best + options.tie_tolerance &&
+          specs[i].features.size() > specs[best_i].features.size()) {
+        best_i = i;
+      }
+    }
+    best = errors[best_i];
   } else {
     StatusOr<double> err = WeightedLosoError(data, cv, specs[0], options);
     best = err.ok() ? *err : kInf;

@@ -87,15 +87,19 @@ struct TreeTrainOptions {
                                  RuleType::kSvmLinear, RuleType::kSvmRbf};
   // Flat baselines: use this rule on all features at every node, no selection.
   std::optional<RuleType> force_rule;
-  int max_features = 8;        // bound of the greedy forward selection
+  int max_features = 30;       // bound of the greedy forward selection
   double min_gain = 0.002;     // stop when the weighted error improves less than this
   int selection_per_cell = 40;  // rows per (subject, class) for the greedy selection
-  int cv_per_cell = 12;         // rows per (subject, class) for comparing (F, D) candidates
-  int svm_fit_per_cell = 40;    // rows per (subject, class) for the final SVM fit
-  bool svm_try_all_features = true;
-  std::vector<double> svm_c = {1.0, 10.0};            // RBF C grid
-  std::vector<double> svm_gamma_scale = {0.5, 2.0};   // RBF γ = scale / #features
-  std::vector<double> linear_c = {0.1, 1.0};
+  int cv_per_cell = 20;         // rows per (subject, class) for comparing (F, D) candidates
+  int svm_fit_per_cell = 25;    // rows per (subject, class) for the final SVM fit
+  bool svm_try_all_features = true;  // also try the SVMs on all features
+  bool nb_try_all_features = true;   // also try the NB rules on all features
+  // Candidates whose error is within this of the best count as tied; the tie goes to the one
+  // with more features.
+  double tie_tolerance = 0.01;
+  std::vector<double> svm_c = {1.0, 10.0};       // RBF C grid
+  std::vector<double> svm_gamma_scale = {1.0};   // RBF γ = scale / #features
+  std::vector<double> linear_c = {1.0};
   double th_err = 0.25;
   std::vector<double> subject_weights;  // w_j per data group; empty → equal weights
   std::uint64_t seed = 1;
