@@ -55,7 +55,10 @@ class Csv {
   // allowed and ignored by callers).
   Status ReadHeader(std::initializer_list<std::string_view> expected) {
     std::string_view line;
-    if (!NextLine(&line)) return Error("empty file, expected a header row");
+    if (!NextLine(&line)) {
+      line_ = 1;
+      return Error("empty file, expected a header row");
+    }
     Split(line, &header_);
     for (auto& h : header_) h = Trim(h);
     std::size_t i = 0;
@@ -73,7 +76,10 @@ class Csv {
   // The header itself is checked by the caller (audio.csv, IMU optional groups).
   Status ReadRawHeader() {
     std::string_view line;
-    if (!NextLine(&line)) return Error("empty file, expected a header row");
+    if (!NextLine(&line)) {
+      line_ = 1;
+      return Error("empty file, expected a header row");
+    }
     Split(line, &header_);
     for (auto& h : header_) h = Trim(h);
     return Status::Ok();
