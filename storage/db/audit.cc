@@ -9,7 +9,10 @@ motion::Status RecordAudit(Connection& conn, std::string_view actor, std::string
   }
   Params p;
   p.Text(actor).Text(action);
-  if (patient_id.empty()) p.Null(); else p.Text(patient_id);
+  if (patient_id.empty())
+    p.Null();
+  else
+    p.Text(patient_id);
   p.Text(detail_json.empty() ? "{}" : detail_json);
   return conn
       .Prepared("audit_record",

@@ -33,9 +33,8 @@ StatusOr<std::string> RandomHex(int bytes) {
 
 bool IsTokenShaped(std::string_view token) {
   if (token.size() != 64) return false;
-  return std::all_of(token.begin(), token.end(), [](char c) {
-    return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
-  });
+  return std::all_of(token.begin(), token.end(),
+                     [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
 }
 
 StatusOr<std::vector<std::string>> UserStudies(Connection& conn, std::int64_t user_id) {
@@ -135,12 +134,13 @@ StatusOr<DeviceCredentials> CreateDevice(Connection& conn, const NewDevice& devi
     AMBULO_RETURN_IF_ERROR(EnsureStudy(conn, device.study_id));
     AMBULO_RETURN_IF_ERROR(EnrollPatient(conn, device.study_id, device.patient_id));
   }
-  Status s = conn.Prepared("auth_create_device",
-                           "INSERT INTO devices (device_id, patient_id, token_hash) "
-                           "VALUES ($1::text, $2::text, $3)",
-                           Params().Text(creds.device_id).Text(creds.patient_id).Bytea(
-                               Sha256(creds.token)))
-                 .status();
+  Status s =
+      conn.Prepared(
+              "auth_create_device",
+              "INSERT INTO devices (device_id, patient_id, token_hash) "
+              "VALUES ($1::text, $2::text, $3)",
+              Params().Text(creds.device_id).Text(creds.patient_id).Bytea(Sha256(creds.token)))
+          .status();
   if (s.code() == StatusCode::kAlreadyExists) {
     return Status(StatusCode::kAlreadyExists, "device " + creds.device_id + " already exists");
   }
@@ -151,11 +151,10 @@ StatusOr<DeviceCredentials> CreateDevice(Connection& conn, const NewDevice& devi
 
 StatusOr<DeviceIdentity> AuthenticateDevice(Connection& conn, std::string_view token) {
   if (!IsTokenShaped(token)) return Unauthenticated("malformed device token");
-  AMBULO_ASSIGN_OR_RETURN(
-      Result r, conn.Prepared("auth_device",
-                              "SELECT device_id, patient_id FROM devices "
-                              "WHERE token_hash = $1 AND revoked_at IS NULL",
-                              Params().Bytea(Sha256(token))));
+  AMBULO_ASSIGN_OR_RETURN(Result r, conn.Prepared("auth_device",
+                                                  "SELECT device_id, patient_id FROM devices "
+                                                  "WHERE token_hash = $1 AND revoked_at IS NULL",
+                                                  Params().Bytea(Sha256(token))));
   if (r.rows() == 0) return Unauthenticated("unknown or revoked device token");
   return DeviceIdentity{r.GetString(0, 0), r.GetString(0, 1)};
 }
@@ -172,9 +171,12 @@ Status RevokeDevice(Connection& conn, std::string_view device_id) {
 
 std::string_view RoleName(Role role) {
   switch (role) {
-    case Role::kAdmin: return "admin";
-    case Role::kClinician: return "clinician";
-    case Role::kResearcher: return "researcher";
+    case Role::kAdmin:
+      return "admin";
+    case Role::kClinician:
+      return "clinician";
+    case Role::kResearcher:
+      return "researcher";
   }
   return "researcher";
 }
@@ -213,11 +215,10 @@ StatusOr<UserCredentials> CreateUser(Connection& conn, std::string_view name, Ro
 
 StatusOr<UserIdentity> AuthenticateUser(Connection& conn, std::string_view token) {
   if (!IsTokenShaped(token)) return Unauthenticated("malformed user token");
-  AMBULO_ASSIGN_OR_RETURN(
-      Result r, conn.Prepared("auth_user",
-                              "SELECT user_id, name, role FROM users "
-                              "WHERE token_hash = $1 AND disabled_at IS NULL",
-                              Params().Bytea(Sha256(token))));
+  AMBULO_ASSIGN_OR_RETURN(Result r, conn.Prepared("auth_user",
+                                                  "SELECT user_id, name, role FROM users "
+                                                  "WHERE token_hash = $1 AND disabled_at IS NULL",
+                                                  Params().Bytea(Sha256(token))));
   if (r.rows() == 0) return Unauthenticated("unknown or disabled user token");
   UserIdentity id;
   id.user_id = r.GetInt64(0, 0);
@@ -247,7 +248,8 @@ StatusOr<UserIdentity> EnsureAdminToken(Connection& conn, const std::filesystem:
   std::error_code ec;
   if (std::filesystem::exists(token_file, ec)) return authenticate_file();
 
-  if (token_file.has_parent_path()) std::filesystem::create_directories(token_file.parent_path(), ec);
+  if (token_file.has_parent_path())
+    std::filesystem::create_directories(token_file.parent_path(), ec);
   AMBULO_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(conn));
   AMBULO_ASSIGN_OR_RETURN(UserCredentials creds, CreateUser(conn, name, Role::kAdmin));
   const int fd = ::open(token_file.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);

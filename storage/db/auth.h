@@ -33,8 +33,7 @@ std::string ToHex(std::string_view bytes);
 motion::Status EnsurePatient(Connection& conn, std::string_view patient_id,
                              std::string_view timezone = "", std::string_view pseudonym = "");
 // Creates the study if missing (name defaults to the id) and enrolls the patient if given.
-motion::Status EnsureStudy(Connection& conn, std::string_view study_id,
-                           std::string_view name = "");
+motion::Status EnsureStudy(Connection& conn, std::string_view study_id, std::string_view name = "");
 motion::Status EnrollPatient(Connection& conn, std::string_view study_id,
                              std::string_view patient_id);
 

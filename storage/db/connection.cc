@@ -44,7 +44,8 @@ StatusCode CodeForSqlState(std::string_view state) {
   if (state == "23503" || state == "23514" || state == "23502") {
     return StatusCode::kFailedPrecondition;
   }
-  if (state == "40001" || state == "40P01") return StatusCode::kAborted;
+  // Serialization failure, deadlock, or a statement inside an already failed transaction.
+  if (state == "40001" || state == "40P01" || state == "25P02") return StatusCode::kAborted;
   if (state.substr(0, 2) == "22") return StatusCode::kInvalidArgument;
   if (state.substr(0, 2) == "08" || state == "57P01" || state == "57P02" || state == "57P03") {
     return StatusCode::kUnavailable;
@@ -194,9 +195,12 @@ std::int64_t Result::GetInt64(int row, int col) const {
   if (PQfformat(result_.get(), col) == 0) return std::stoll(std::string(raw));
   const std::uint64_t u = GetBE(raw.data(), static_cast<int>(raw.size()));
   switch (raw.size()) {
-    case 2: return static_cast<std::int16_t>(u);
-    case 4: return static_cast<std::int32_t>(u);
-    default: return static_cast<std::int64_t>(u);
+    case 2:
+      return static_cast<std::int16_t>(u);
+    case 4:
+      return static_cast<std::int32_t>(u);
+    default:
+      return static_cast<std::int64_t>(u);
   }
 }
 
@@ -260,13 +264,14 @@ StatusOr<std::unique_ptr<Connection>> Connection::Open(const std::string& connin
   PGconn* conn = PQconnectdb(conninfo.c_str());
   if (conn == nullptr) return Status(StatusCode::kUnavailable, "postgres: out of memory");
   if (PQstatus(conn) != CONNECTION_OK) {
-    Status s(StatusCode::kUnavailable, "cannot connect to postgres: " +
-                                           TrimMessage(PQerrorMessage(conn)));
+    Status s(StatusCode::kUnavailable,
+             "cannot connect to postgres: " + TrimMessage(PQerrorMessage(conn)));
     PQfinish(conn);
     return s;
   }
   // Keep server notices (e.g. "relation already exists, skipping") off stderr.
-  PQsetNoticeProcessor(conn, [](void*, const char*) {}, nullptr);
+  PQsetNoticeProcessor(
+      conn, [](void*, const char*) {}, nullptr);
   return std::unique_ptr<Connection>(new Connection(conn));
 }
 
@@ -291,8 +296,8 @@ StatusOr<Result> Connection::Query(std::string_view sql, const Params& params,
 StatusOr<Result> Connection::Prepared(const std::string& name, std::string_view sql,
                                       const Params& params, ResultFormat format) {
   if (!prepared_.contains(name)) {
-    Result p(PQprepare(conn_, name.c_str(), std::string(sql).c_str(), params.size(),
-                       params.types()));
+    Result p(
+        PQprepare(conn_, name.c_str(), std::string(sql).c_str(), params.size(), params.types()));
     AMBULO_RETURN_IF_ERROR(StatusFromResult(conn_, p.get()));
     prepared_.insert(name);
   }

@@ -10,7 +10,8 @@
 //   unique_violation (23505)                  -> ALREADY_EXISTS
 //   foreign_key_violation (23503), check (23514), not_null (23502) -> FAILED_PRECONDITION
 //   data exceptions (22xxx), invalid text representation -> INVALID_ARGUMENT
-//   serialization failure / deadlock (40001, 40P01)       -> ABORTED
+//   serialization failure / deadlock (40001, 40P01), statement in a failed transaction
+//   (25P02)                                                -> ABORTED
 //   anything else                                          -> INTERNAL
 // The message starts with the SQLSTATE in brackets, e.g. "[23505] duplicate key value ...".
 //
@@ -54,10 +55,10 @@ inline constexpr Oid kOidFloat8Array = 1022;
 class Params {
  public:
   Params() = default;
-  Params& Text(std::string_view value);                    // server infers the type (unknown)
-  Params& Json(std::string_view json_text);                // jsonb
-  Params& Timestamptz(std::string_view rfc3339);           // "2026-12-01T08:00:00Z"
-  Params& Bytea(std::string_view bytes);                   // binary bytea
+  Params& Text(std::string_view value);           // server infers the type (unknown)
+  Params& Json(std::string_view json_text);       // jsonb
+  Params& Timestamptz(std::string_view rfc3339);  // "2026-12-01T08:00:00Z"
+  Params& Bytea(std::string_view bytes);          // binary bytea
   Params& Int8(std::int64_t value);
   Params& Int4(std::int32_t value);
   Params& Float8(double value);
@@ -103,10 +104,10 @@ class Result {
   // Raw bytes as delivered (text form for text results).
   std::string_view Raw(int row, int col) const;
   std::string GetString(int row, int col) const;
-  std::int64_t GetInt64(int row, int col) const;   // int2/int4/int8 columns
-  double GetDouble(int row, int col) const;        // float4/float8 columns (exact in binary mode)
+  std::int64_t GetInt64(int row, int col) const;  // int2/int4/int8 columns
+  double GetDouble(int row, int col) const;       // float4/float8 columns (exact in binary mode)
   bool GetBool(int row, int col) const;
-  std::string GetBytes(int row, int col) const;    // bytea (hex-decoded for text results)
+  std::string GetBytes(int row, int col) const;  // bytea (hex-decoded for text results)
   PGresult* get() const { return result_.get(); }
 
  private:

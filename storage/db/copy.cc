@@ -23,8 +23,8 @@ void PutBE(std::string& out, U v) {
 
 CopyEncoder::CopyEncoder() {
   // Signature "PGCOPY\n\377\r\n\0", flags (int32 0), header extension length (int32 0).
-  static constexpr char kSignature[] = {'P', 'G', 'C', 'O', 'P', 'Y', '\n', '\xff', '\r', '\n',
-                                        '\0'};
+  static constexpr char kSignature[] = {'P',  'G',    'C',  'O',  'P', 'Y',
+                                        '\n', '\xff', '\r', '\n', '\0'};
   buffer_.append(kSignature, sizeof(kSignature));
   PutBE<std::uint32_t>(buffer_, 0);
   PutBE<std::uint32_t>(buffer_, 0);

@@ -66,19 +66,46 @@ class CopyWriter {
   ~CopyWriter();
 
   CopyWriter& BeginRow(std::int16_t num_fields);
-  CopyWriter& Int2(std::int16_t v) { enc_.Int2(v); return *this; }
-  CopyWriter& Int4(std::int32_t v) { enc_.Int4(v); return *this; }
-  CopyWriter& Int8(std::int64_t v) { enc_.Int8(v); return *this; }
-  CopyWriter& Float4(float v) { enc_.Float4(v); return *this; }
-  CopyWriter& Float8(double v) { enc_.Float8(v); return *this; }
-  CopyWriter& Bool(bool v) { enc_.Bool(v); return *this; }
-  CopyWriter& Text(std::string_view v) { enc_.Text(v); return *this; }
-  CopyWriter& Bytea(std::string_view v) { enc_.Bytea(v); return *this; }
+  CopyWriter& Int2(std::int16_t v) {
+    enc_.Int2(v);
+    return *this;
+  }
+  CopyWriter& Int4(std::int32_t v) {
+    enc_.Int4(v);
+    return *this;
+  }
+  CopyWriter& Int8(std::int64_t v) {
+    enc_.Int8(v);
+    return *this;
+  }
+  CopyWriter& Float4(float v) {
+    enc_.Float4(v);
+    return *this;
+  }
+  CopyWriter& Float8(double v) {
+    enc_.Float8(v);
+    return *this;
+  }
+  CopyWriter& Bool(bool v) {
+    enc_.Bool(v);
+    return *this;
+  }
+  CopyWriter& Text(std::string_view v) {
+    enc_.Text(v);
+    return *this;
+  }
+  CopyWriter& Bytea(std::string_view v) {
+    enc_.Bytea(v);
+    return *this;
+  }
   CopyWriter& TimestamptzMicros(std::int64_t unix_micros) {
     enc_.TimestamptzMicros(unix_micros);
     return *this;
   }
-  CopyWriter& Null() { enc_.Null(); return *this; }
+  CopyWriter& Null() {
+    enc_.Null();
+    return *this;
+  }
 
   // Sends the rest and the trailer, ends COPY and returns the number of rows the server stored.
   // Errors (including those of earlier flushes) are reported here.

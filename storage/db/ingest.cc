@@ -25,8 +25,7 @@ bool IsUuid(std::string_view s) {
 
 Status CheckUuid(std::string_view session_id) {
   if (!IsUuid(session_id)) {
-    return motion::InvalidArgument("session_id '" + std::string(session_id) +
-                                   "' is not a UUID");
+    return motion::InvalidArgument("session_id '" + std::string(session_id) + "' is not a UUID");
   }
   return Status::Ok();
 }
@@ -67,9 +66,12 @@ LEFT JOIN raw_chunks rc ON rc.session_id = $1::uuid AND rc.seq = i.seq
 
 std::string_view ChunkOutcomeName(ChunkOutcome outcome) {
   switch (outcome) {
-    case ChunkOutcome::kStored: return "stored";
-    case ChunkOutcome::kDuplicate: return "duplicate";
-    case ChunkOutcome::kConflict: return "conflict";
+    case ChunkOutcome::kStored:
+      return "stored";
+    case ChunkOutcome::kDuplicate:
+      return "duplicate";
+    case ChunkOutcome::kConflict:
+      return "conflict";
   }
   return "conflict";
 }
@@ -94,15 +96,15 @@ Status BeginSession(Connection& conn, const SessionBegin& begin) {
   if (ins.rows() == 1) return Status::Ok();
 
   AMBULO_ASSIGN_OR_RETURN(
-      Result r, conn.Prepared("ingest_begin_existing",
-                              "SELECT patient_id, device_id, metadata = $2::jsonb, "
-                              "start_time = $3::timestamptz FROM sessions "
-                              "WHERE session_id = $1::uuid",
-                              Params().Text(begin.session_id).Text(metadata).Text(
-                                  begin.start_time)));
+      Result r,
+      conn.Prepared("ingest_begin_existing",
+                    "SELECT patient_id, device_id, metadata = $2::jsonb, "
+                    "start_time = $3::timestamptz FROM sessions "
+                    "WHERE session_id = $1::uuid",
+                    Params().Text(begin.session_id).Text(metadata).Text(begin.start_time)));
   if (r.rows() == 0) {
-    return Status(StatusCode::kAborted, "session " + begin.session_id +
-                                            " was deleted concurrently; retry");
+    return Status(StatusCode::kAborted,
+                  "session " + begin.session_id + " was deleted concurrently; retry");
   }
   if (r.GetString(0, 0) != begin.patient_id || r.GetString(0, 1) != begin.device_id) {
     return Status(StatusCode::kAlreadyExists,
@@ -188,11 +190,11 @@ StatusOr<StoreChunksResult> StoreChunks(Connection& conn, std::string_view sessi
   if (!unresolved.empty()) {
     // A concurrent transaction stored these seqs after our snapshot; read the committed rows.
     AMBULO_ASSIGN_OR_RETURN(
-        Result held, conn.Prepared("ingest_store_chunks_recheck",
-                                   "SELECT seq, content_sha256 FROM raw_chunks "
-                                   "WHERE session_id = $1::uuid AND seq = ANY($2::int8[])",
-                                   Params().Text(session_id).Int8Array(unresolved),
-                                   ResultFormat::kBinary));
+        Result held,
+        conn.Prepared("ingest_store_chunks_recheck",
+                      "SELECT seq, content_sha256 FROM raw_chunks "
+                      "WHERE session_id = $1::uuid AND seq = ANY($2::int8[])",
+                      Params().Text(session_id).Int8Array(unresolved), ResultFormat::kBinary));
     std::unordered_map<std::uint64_t, std::string> hashes;
     for (int row = 0; row < held.rows(); ++row) {
       hashes[static_cast<std::uint64_t>(held.GetInt64(row, 0))] = held.GetBytes(row, 1);
@@ -205,7 +207,7 @@ StatusOr<StoreChunksResult> StoreChunks(Connection& conn, std::string_view sessi
                       "chunk " + std::to_string(seq) + " is being stored concurrently; retry");
       }
       by_seq[seq] = it->second == chunks[first[seq]].content_sha256 ? ChunkOutcome::kDuplicate
-                                                                     : ChunkOutcome::kConflict;
+                                                                    : ChunkOutcome::kConflict;
     }
   }
   for (std::size_t i = 0; i < chunks.size(); ++i) {
@@ -230,14 +232,14 @@ StatusOr<StoreChunksResult> StoreChunks(Connection& conn, std::string_view sessi
 
 StatusOr<std::vector<std::uint64_t>> HeldSeqs(Connection& conn, std::string_view session_id) {
   AMBULO_RETURN_IF_ERROR(CheckUuid(session_id));
-  AMBULO_ASSIGN_OR_RETURN(
-      Result r, conn.Prepared("ingest_held_seqs",
-                              "SELECT seq FROM raw_chunks WHERE session_id = $1::uuid "
-                              "ORDER BY seq",
-                              Params().Text(session_id), ResultFormat::kBinary));
+  AMBULO_ASSIGN_OR_RETURN(Result r,
+                          conn.Prepared("ingest_held_seqs",
+                                        "SELECT seq FROM raw_chunks WHERE session_id = $1::uuid "
+                                        "ORDER BY seq",
+                                        Params().Text(session_id), ResultFormat::kBinary));
   std::vector<std::uint64_t> seqs(static_cast<std::size_t>(r.rows()));
-  for (int i = 0; i < r.rows(); ++i) seqs[static_cast<std::size_t>(i)] =
-      static_cast<std::uint64_t>(r.GetInt64(i, 0));
+  for (int i = 0; i < r.rows(); ++i)
+    seqs[static_cast<std::size_t>(i)] = static_cast<std::uint64_t>(r.GetInt64(i, 0));
   return seqs;
 }
 
@@ -247,46 +249,46 @@ StatusOr<FinishResult> FinishSession(Connection& conn, std::string_view session_
   if (total_chunks == 0) return motion::InvalidArgument("total_chunks must be at least 1");
   const auto total = static_cast<std::int64_t>(total_chunks);
   AMBULO_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(conn));
-  AMBULO_ASSIGN_OR_RETURN(
-      Result s, conn.Prepared("ingest_finish_lock",
-                              "SELECT state, total_chunks, patient_id FROM sessions "
-                              "WHERE session_id = $1::uuid FOR UPDATE",
-                              Params().Text(session_id)));
+  AMBULO_ASSIGN_OR_RETURN(Result s,
+                          conn.Prepared("ingest_finish_lock",
+                                        "SELECT state, total_chunks, patient_id FROM sessions "
+                                        "WHERE session_id = $1::uuid FOR UPDATE",
+                                        Params().Text(session_id)));
   if (s.rows() == 0) return motion::NotFound("unknown session " + std::string(session_id));
   const std::string patient_id = s.GetString(0, 2);
   FinishResult result;
 
   if (s.GetString(0, 0) == "complete") {
     if (s.GetInt64(0, 1) != total) {
-      return motion::FailedPrecondition(
-          "session " + std::string(session_id) + " was completed with " +
-          std::to_string(s.GetInt64(0, 1)) + " chunks, not " + std::to_string(total));
+      return motion::FailedPrecondition("session " + std::string(session_id) +
+                                        " was completed with " + std::to_string(s.GetInt64(0, 1)) +
+                                        " chunks, not " + std::to_string(total));
     }
-    AMBULO_ASSIGN_OR_RETURN(
-        Result j, conn.Prepared("ingest_finish_job",
-                                "SELECT job_id FROM jobs WHERE session_id = $1::uuid "
-                                "AND kind = 'process_session'",
-                                Params().Text(session_id)));
+    AMBULO_ASSIGN_OR_RETURN(Result j,
+                            conn.Prepared("ingest_finish_job",
+                                          "SELECT job_id FROM jobs WHERE session_id = $1::uuid "
+                                          "AND kind = 'process_session'",
+                                          Params().Text(session_id)));
     result.complete = true;
     result.job_id = j.rows() > 0 ? j.GetInt64(0, 0) : 0;
     AMBULO_RETURN_IF_ERROR(tx.Commit());
     return result;
   }
 
-  AMBULO_ASSIGN_OR_RETURN(
-      Result c, conn.Prepared("ingest_finish_count",
-                              "SELECT count(*) FILTER (WHERE seq < $2), "
-                              "count(*) FILTER (WHERE seq >= $2), "
-                              "COALESCE(sum(n_frames) FILTER (WHERE stream = 'imu'), 0), "
-                              "COALESCE(sum(octet_length(data)), 0) "
-                              "FROM raw_chunks WHERE session_id = $1::uuid",
-                              Params().Text(session_id).Int8(total)));
+  AMBULO_ASSIGN_OR_RETURN(Result c,
+                          conn.Prepared("ingest_finish_count",
+                                        "SELECT count(*) FILTER (WHERE seq < $2), "
+                                        "count(*) FILTER (WHERE seq >= $2), "
+                                        "COALESCE(sum(n_frames) FILTER (WHERE stream = 'imu'), 0), "
+                                        "COALESCE(sum(octet_length(data)), 0) "
+                                        "FROM raw_chunks WHERE session_id = $1::uuid",
+                                        Params().Text(session_id).Int8(total)));
   const std::int64_t held = c.GetInt64(0, 0);
   const std::int64_t beyond = c.GetInt64(0, 1);
   if (beyond > 0) {
-    return motion::FailedPrecondition(
-        "session " + std::string(session_id) + " holds " + std::to_string(beyond) +
-        " chunks with seq >= total_chunks " + std::to_string(total));
+    return motion::FailedPrecondition("session " + std::string(session_id) + " holds " +
+                                      std::to_string(beyond) + " chunks with seq >= total_chunks " +
+                                      std::to_string(total));
   }
   result.missing = static_cast<std::uint64_t>(total - held);
   if (held < total) {
@@ -299,19 +301,19 @@ StatusOr<FinishResult> FinishSession(Connection& conn, std::string_view session_
     return result;
   }
   AMBULO_RETURN_IF_ERROR(
-      conn.Prepared("ingest_finish_complete",
-                    "UPDATE sessions SET state = 'complete', total_chunks = $2, frames = $3, "
-                    "bytes_stored = $4, completed_at = now() WHERE session_id = $1::uuid",
-                    Params().Text(session_id).Int8(total).Int8(c.GetInt64(0, 2)).Int8(
-                        c.GetInt64(0, 3)))
+      conn.Prepared(
+              "ingest_finish_complete",
+              "UPDATE sessions SET state = 'complete', total_chunks = $2, frames = $3, "
+              "bytes_stored = $4, completed_at = now() WHERE session_id = $1::uuid",
+              Params().Text(session_id).Int8(total).Int8(c.GetInt64(0, 2)).Int8(c.GetInt64(0, 3)))
           .status());
-  AMBULO_ASSIGN_OR_RETURN(
-      Result j, conn.Prepared("ingest_finish_enqueue",
-                              "INSERT INTO jobs (kind, session_id, patient_id) "
-                              "VALUES ('process_session', $1::uuid, $2::text) "
-                              "ON CONFLICT (session_id) WHERE kind = 'process_session' "
-                              "DO NOTHING RETURNING job_id",
-                              Params().Text(session_id).Text(patient_id)));
+  AMBULO_ASSIGN_OR_RETURN(Result j,
+                          conn.Prepared("ingest_finish_enqueue",
+                                        "INSERT INTO jobs (kind, session_id, patient_id) "
+                                        "VALUES ('process_session', $1::uuid, $2::text) "
+                                        "ON CONFLICT (session_id) WHERE kind = 'process_session' "
+                                        "DO NOTHING RETURNING job_id",
+                                        Params().Text(session_id).Text(patient_id)));
   if (j.rows() == 0) {
     return motion::Internal("session " + std::string(session_id) +
                             " was receiving but already has a process_session job");
@@ -366,12 +368,12 @@ Status ForEachChunk(Connection& conn, std::string_view session_id,
   std::int64_t after = -1;
   while (true) {
     AMBULO_ASSIGN_OR_RETURN(
-        Result r, conn.Prepared("ingest_read_chunks",
-                                "SELECT seq, stream, sensor_id, t_start, t_end, n_frames, "
-                                "content_sha256, data FROM raw_chunks "
-                                "WHERE session_id = $1::uuid AND seq > $2 ORDER BY seq LIMIT $3",
-                                Params().Text(session_id).Int8(after).Int8(batch),
-                                ResultFormat::kBinary));
+        Result r,
+        conn.Prepared("ingest_read_chunks",
+                      "SELECT seq, stream, sensor_id, t_start, t_end, n_frames, "
+                      "content_sha256, data FROM raw_chunks "
+                      "WHERE session_id = $1::uuid AND seq > $2 ORDER BY seq LIMIT $3",
+                      Params().Text(session_id).Int8(after).Int8(batch), ResultFormat::kBinary));
     for (int i = 0; i < r.rows(); ++i) {
       StoredChunk c;
       c.seq = static_cast<std::uint64_t>(r.GetInt64(i, 0));

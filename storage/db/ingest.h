@@ -27,11 +27,16 @@
 namespace ambulo::storage::db {
 
 struct SessionBegin {
-  std::string session_id = {};     // UUID text; INVALID_ARGUMENT if not a UUID
-  std::string patient_id = {};     // must exist (devices create their patient) else FAILED_PRECONDITION
-  std::string device_id = {};      // the authenticated device
-  std::string start_time = {};     // RFC 3339, e.g. "2026-12-01T08:00:00Z"
-  std::string metadata_json = {};  // the session metadata as a JSON object (session.json)
+  // UUID text; INVALID_ARGUMENT if not a UUID.
+  std::string session_id = {};
+  // Must exist (CreateDevice creates its patient), else FAILED_PRECONDITION.
+  std::string patient_id = {};
+  // The authenticated device.
+  std::string device_id = {};
+  // RFC 3339, e.g. "2026-12-01T08:00:00Z".
+  std::string start_time = {};
+  // The session metadata as a JSON object (session.json).
+  std::string metadata_json = {};
 };
 
 // Creates the session in state 'receiving'.
@@ -48,9 +53,9 @@ struct ChunkRow {
   std::uint64_t seq = 0;
   std::string stream = {};     // "imu" | "wifi" | "audio" | "skeleton" | "hand" | "labels"
   std::string sensor_id = {};  // IMU sensor id; "" for other streams
-  double t_start = 0.0;   // s since session start, first sample
-  double t_end = 0.0;     // s, last sample
-  std::int32_t n_frames = 0;  // IMU frames (rows for other streams)
+  double t_start = 0.0;        // s since session start, first sample
+  double t_end = 0.0;          // s, last sample
+  std::int32_t n_frames = 0;   // IMU frames (rows for other streams)
   std::string content_sha256 = {};
   std::string data = {};
 };
@@ -82,10 +87,10 @@ motion::StatusOr<std::vector<std::uint64_t>> HeldSeqs(Connection& conn,
                                                       std::string_view session_id);
 
 struct FinishResult {
-  bool complete = false;            // seqs 0..total_chunks-1 are all held; session closed
-  std::uint64_t missing = 0;        // how many of 0..total_chunks-1 are not held
-  std::int64_t job_id = 0;          // the 'process_session' job (0 when not complete)
-  bool newly_completed = false;     // this call closed it (false: it was complete before)
+  bool complete = false;         // seqs 0..total_chunks-1 are all held; session closed
+  std::uint64_t missing = 0;     // how many of 0..total_chunks-1 are not held
+  std::int64_t job_id = 0;       // the 'process_session' job (0 when not complete)
+  bool newly_completed = false;  // this call closed it (false: it was complete before)
 };
 
 // Records total_chunks and, iff every seq 0..total_chunks-1 is held, marks the session complete
@@ -100,15 +105,15 @@ struct SessionStatus {
   std::string session_id = {};
   std::string patient_id = {};
   std::string device_id = {};
-  std::string state = {};                    // "receiving" | "complete"
-  std::string start_time = {};               // RFC 3339 UTC
+  std::string state = {};       // "receiving" | "complete"
+  std::string start_time = {};  // RFC 3339 UTC
   std::string metadata_json = {};
-  std::vector<std::uint64_t> held_seqs = {}; // sorted
-  std::uint64_t frames = 0;             // IMU frames held
-  std::uint64_t bytes_stored = 0;       // encoded chunk bytes held
-  std::uint64_t total_chunks = 0;       // 0 until FinishSession was called
-  std::int64_t job_id = 0;              // latest process_session job, 0 if none
-  std::string job_state = {};                // "queued" | "running" | "done" | "failed" | ""
+  std::vector<std::uint64_t> held_seqs = {};  // sorted
+  std::uint64_t frames = 0;                   // IMU frames held
+  std::uint64_t bytes_stored = 0;             // encoded chunk bytes held
+  std::uint64_t total_chunks = 0;             // 0 until FinishSession was called
+  std::int64_t job_id = 0;                    // latest process_session job, 0 if none
+  std::string job_state = {};                 // "queued" | "running" | "done" | "failed" | ""
   std::string job_error = {};
 };
 

@@ -27,15 +27,14 @@ Job JobFromRow(const Result& r, int row) {
 
 // After an UPDATE guarded by the lease matched nothing: say why.
 Status LeaseLost(Connection& conn, std::int64_t job_id, std::string_view worker_id) {
-  AMBULO_ASSIGN_OR_RETURN(
-      Result r, conn.Prepared("jobs_lease_check",
-                              "SELECT state, COALESCE(lease_owner, '') FROM jobs "
-                              "WHERE job_id = $1",
-                              Params().Int8(job_id)));
+  AMBULO_ASSIGN_OR_RETURN(Result r,
+                          conn.Prepared("jobs_lease_check",
+                                        "SELECT state, COALESCE(lease_owner, '') FROM jobs "
+                                        "WHERE job_id = $1",
+                                        Params().Int8(job_id)));
   if (r.rows() == 0) return motion::NotFound("unknown job " + std::to_string(job_id));
-  return motion::FailedPrecondition("job " + std::to_string(job_id) + " is " +
-                                    r.GetString(0, 0) + " with lease owner '" +
-                                    r.GetString(0, 1) + "', not held by '" +
+  return motion::FailedPrecondition("job " + std::to_string(job_id) + " is " + r.GetString(0, 0) +
+                                    " with lease owner '" + r.GetString(0, 1) + "', not held by '" +
                                     std::string(worker_id) + "'");
 }
 
@@ -45,8 +44,14 @@ StatusOr<std::int64_t> Enqueue(Connection& conn, const NewJob& job) {
   if (job.kind.empty()) return motion::InvalidArgument("job kind is empty");
   Params p;
   p.Text(job.kind);
-  if (job.session_id.empty()) p.Null(); else p.Text(job.session_id);
-  if (job.patient_id.empty()) p.Null(); else p.Text(job.patient_id);
+  if (job.session_id.empty())
+    p.Null();
+  else
+    p.Text(job.session_id);
+  if (job.patient_id.empty())
+    p.Null();
+  else
+    p.Text(job.patient_id);
   p.Text(job.payload_json.empty() ? "{}" : job.payload_json)
       .Int4(job.max_attempts)
       .Float8(job.delay_s);
@@ -83,7 +88,8 @@ StatusOr<std::optional<Job>> Claim(Connection& conn, std::string_view worker_id,
       "      OR (state = 'running' AND lease_expires_at < now() AND attempts < max_attempts)) "
       "    AND (cardinality($3::text[]) = 0 OR kind = ANY($3::text[])) "
       "  ORDER BY run_after, job_id LIMIT 1 FOR UPDATE SKIP LOCKED) "
-      "RETURNING " + std::string(kJobColumns);
+      "RETURNING " +
+      std::string(kJobColumns);
   AMBULO_ASSIGN_OR_RETURN(
       Result r,
       conn.Prepared("jobs_claim", sql, Params().Text(worker_id).Float8(lease_s).TextArray(kinds)));
@@ -118,17 +124,20 @@ StatusOr<std::string> Fail(Connection& conn, std::int64_t job_id, std::string_vi
                            std::string_view error, const RetryPolicy& policy) {
   AMBULO_ASSIGN_OR_RETURN(
       Result r,
-      conn.Prepared(
-          "jobs_fail",
-          "UPDATE jobs SET "
-          "state = CASE WHEN attempts >= max_attempts THEN 'failed' ELSE 'queued' END, "
-          "run_after = CASE WHEN attempts >= max_attempts THEN run_after ELSE now() + "
-          "  make_interval(secs => least($4 * power(2::float8, attempts), $5)) END, "
-          "last_error = $3::text, lease_expires_at = NULL, updated_at = now() "
-          "WHERE job_id = $1 AND state = 'running' AND lease_owner = $2::text "
-          "RETURNING state",
-          Params().Int8(job_id).Text(worker_id).Text(error).Float8(policy.base_s).Float8(
-              policy.max_backoff_s)));
+      conn.Prepared("jobs_fail",
+                    "UPDATE jobs SET "
+                    "state = CASE WHEN attempts >= max_attempts THEN 'failed' ELSE 'queued' END, "
+                    "run_after = CASE WHEN attempts >= max_attempts THEN run_after ELSE now() + "
+                    "  make_interval(secs => least($4 * power(2::float8, attempts), $5)) END, "
+                    "last_error = $3::text, lease_expires_at = NULL, updated_at = now() "
+                    "WHERE job_id = $1 AND state = 'running' AND lease_owner = $2::text "
+                    "RETURNING state",
+                    Params()
+                        .Int8(job_id)
+                        .Text(worker_id)
+                        .Text(error)
+                        .Float8(policy.base_s)
+                        .Float8(policy.max_backoff_s)));
   if (r.rows() == 0) return LeaseLost(conn, job_id, worker_id);
   return r.GetString(0, 0);
 }
@@ -143,11 +152,11 @@ StatusOr<Job> GetJob(Connection& conn, std::int64_t job_id) {
 }
 
 StatusOr<std::int64_t> QueueDepth(Connection& conn, std::string_view kind) {
-  AMBULO_ASSIGN_OR_RETURN(
-      Result r, conn.Prepared("jobs_queue_depth",
-                              "SELECT count(*) FROM jobs WHERE state = 'queued' "
-                              "AND ($1::text = '' OR kind = $1::text)",
-                              Params().Text(kind)));
+  AMBULO_ASSIGN_OR_RETURN(Result r,
+                          conn.Prepared("jobs_queue_depth",
+                                        "SELECT count(*) FROM jobs WHERE state = 'queued' "
+                                        "AND ($1::text = '' OR kind = $1::text)",
+                                        Params().Text(kind)));
   return r.GetInt64(0, 0);
 }
 

@@ -24,12 +24,12 @@
 namespace ambulo::storage::db {
 
 struct NewJob {
-  std::string kind = {};              // e.g. "process_session"
-  std::string session_id = {};        // optional ("" = NULL)
-  std::string patient_id = {};        // optional ("" = NULL)
+  std::string kind = {};        // e.g. "process_session"
+  std::string session_id = {};  // optional ("" = NULL)
+  std::string patient_id = {};  // optional ("" = NULL)
   std::string payload_json = "{}";
   int max_attempts = 5;
-  double delay_s = 0.0;          // run_after = now() + delay_s
+  double delay_s = 0.0;  // run_after = now() + delay_s
 };
 
 struct Job {
@@ -38,7 +38,7 @@ struct Job {
   std::string session_id = {};  // "" if NULL
   std::string patient_id = {};  // "" if NULL
   std::string payload_json = {};
-  std::string state = {};       // "queued" | "running" | "done" | "failed"
+  std::string state = {};  // "queued" | "running" | "done" | "failed"
   int attempts = 0;
   int max_attempts = 0;
   std::string lease_owner = {};
@@ -46,8 +46,8 @@ struct Job {
 };
 
 struct RetryPolicy {
-  double base_s = 2.0;          // backoff after the first failed attempt is base_s * 2
-  double max_backoff_s = 600.0; // cap
+  double base_s = 2.0;           // backoff after the first failed attempt is base_s * 2
+  double max_backoff_s = 600.0;  // cap
 };
 
 // Returns the new job id.
@@ -57,8 +57,7 @@ motion::StatusOr<std::int64_t> Enqueue(Connection& conn, const NewJob& job);
 // std::nullopt if none is eligible. Eligible: queued with run_after <= now(), or running with an
 // expired lease. Safe under any number of concurrent claimers (never hands a job to two).
 motion::StatusOr<std::optional<Job>> Claim(Connection& conn, std::string_view worker_id,
-                                           const std::vector<std::string>& kinds,
-                                           double lease_s);
+                                           const std::vector<std::string>& kinds, double lease_s);
 
 // Extends the lease to now() + lease_s.
 motion::Status Heartbeat(Connection& conn, std::int64_t job_id, std::string_view worker_id,

@@ -46,11 +46,11 @@ Status Migrate(Connection& conn) {
   }
   // Session-level advisory lock: concurrent migrators queue here; released even if the process
   // dies (the session ends).
-  AMBULO_RETURN_IF_ERROR(conn.Query("SELECT pg_advisory_lock($1)",
-                                    Params().Int8(kMigrationLockKey)).status());
+  AMBULO_RETURN_IF_ERROR(
+      conn.Query("SELECT pg_advisory_lock($1)", Params().Int8(kMigrationLockKey)).status());
   Status s = ApplyPending(conn);
-  Status unlock = conn.Query("SELECT pg_advisory_unlock($1)", Params().Int8(kMigrationLockKey))
-                      .status();
+  Status unlock =
+      conn.Query("SELECT pg_advisory_unlock($1)", Params().Int8(kMigrationLockKey)).status();
   if (!s.ok()) return s;
   return unlock;
 }
@@ -64,8 +64,7 @@ StatusOr<std::vector<std::string>> AppliedMigrations(Connection& conn) {
   AMBULO_ASSIGN_OR_RETURN(Result exists,
                           conn.Query("SELECT to_regclass('schema_migrations') IS NOT NULL"));
   if (!exists.GetBool(0, 0)) return std::vector<std::string>{};
-  AMBULO_ASSIGN_OR_RETURN(Result r,
-                          conn.Query("SELECT name FROM schema_migrations ORDER BY name"));
+  AMBULO_ASSIGN_OR_RETURN(Result r, conn.Query("SELECT name FROM schema_migrations ORDER BY name"));
   std::vector<std::string> names;
   names.reserve(static_cast<std::size_t>(r.rows()));
   for (int i = 0; i < r.rows(); ++i) names.push_back(r.GetString(i, 0));

@@ -31,14 +31,19 @@ StatusOr<std::int64_t> StoreModel(Connection& conn, const NewModel& model) {
     return motion::InvalidArgument("model kind and version are required");
   }
   Params p;
-  p.Text(model.kind).Text(model.version).Bytea(model.payload).Text(
-      model.training_report_json.empty() ? "{}" : model.training_report_json);
-  if (model.patient_id.empty()) p.Null(); else p.Text(model.patient_id);
-  StatusOr<Result> r = conn.Prepared(
-      "models_store",
-      "INSERT INTO models (kind, version, payload, training_report, patient_id) "
-      "VALUES ($1::text, $2::text, $3, $4::jsonb, $5::text) RETURNING model_id",
-      p);
+  p.Text(model.kind)
+      .Text(model.version)
+      .Bytea(model.payload)
+      .Text(model.training_report_json.empty() ? "{}" : model.training_report_json);
+  if (model.patient_id.empty())
+    p.Null();
+  else
+    p.Text(model.patient_id);
+  StatusOr<Result> r =
+      conn.Prepared("models_store",
+                    "INSERT INTO models (kind, version, payload, training_report, patient_id) "
+                    "VALUES ($1::text, $2::text, $3, $4::jsonb, $5::text) RETURNING model_id",
+                    p);
   if (!r.ok() && r.status().code() == StatusCode::kAlreadyExists) {
     return Status(StatusCode::kAlreadyExists,
                   "model " + model.kind + " version " + model.version + " already exists");
@@ -48,22 +53,21 @@ StatusOr<std::int64_t> StoreModel(Connection& conn, const NewModel& model) {
 }
 
 StatusOr<ModelRecord> GetModel(Connection& conn, std::int64_t model_id) {
-  AMBULO_ASSIGN_OR_RETURN(
-      Result r, conn.Prepared("models_get",
-                              "SELECT " + std::string(kModelColumns) +
-                                  " FROM models WHERE model_id = $1",
-                              Params().Int8(model_id), ResultFormat::kBinary));
+  AMBULO_ASSIGN_OR_RETURN(Result r, conn.Prepared("models_get",
+                                                  "SELECT " + std::string(kModelColumns) +
+                                                      " FROM models WHERE model_id = $1",
+                                                  Params().Int8(model_id), ResultFormat::kBinary));
   if (r.rows() == 0) return motion::NotFound("unknown model " + std::to_string(model_id));
   return ModelFromRow(r, 0);
 }
 
 Status ActivateModel(Connection& conn, std::int64_t model_id) {
   AMBULO_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(conn));
-  AMBULO_ASSIGN_OR_RETURN(
-      Result m, conn.Prepared("models_activate_get",
-                              "SELECT kind, COALESCE(patient_id, '') FROM models "
-                              "WHERE model_id = $1",
-                              Params().Int8(model_id)));
+  AMBULO_ASSIGN_OR_RETURN(Result m,
+                          conn.Prepared("models_activate_get",
+                                        "SELECT kind, COALESCE(patient_id, '') FROM models "
+                                        "WHERE model_id = $1",
+                                        Params().Int8(model_id)));
   if (m.rows() == 0) return motion::NotFound("unknown model " + std::to_string(model_id));
   const std::string kind = m.GetString(0, 0);
   const std::string patient = m.GetString(0, 1);
@@ -79,10 +83,10 @@ Status ActivateModel(Connection& conn, std::int64_t model_id) {
                     "AND COALESCE(patient_id, '') = $2::text AND active AND model_id <> $3",
                     Params().Text(kind).Text(patient).Int8(model_id))
           .status());
-  AMBULO_RETURN_IF_ERROR(
-      conn.Prepared("models_activate_set", "UPDATE models SET active = true WHERE model_id = $1",
-                    Params().Int8(model_id))
-          .status());
+  AMBULO_RETURN_IF_ERROR(conn.Prepared("models_activate_set",
+                                       "UPDATE models SET active = true WHERE model_id = $1",
+                                       Params().Int8(model_id))
+                             .status());
   return tx.Commit();
 }
 

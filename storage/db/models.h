@@ -14,11 +14,11 @@
 namespace ambulo::storage::db {
 
 struct NewModel {
-  std::string kind = {};                   // e.g. "activity_classifier"
-  std::string version = {};                // free text, unique per (kind, patient)
-  std::string payload = {};                // serialized model bytes
+  std::string kind = {};     // e.g. "activity_classifier"
+  std::string version = {};  // free text, unique per (kind, patient)
+  std::string payload = {};  // serialized model bytes
   std::string training_report_json = "{}";
-  std::string patient_id = {};             // "" = global model
+  std::string patient_id = {};  // "" = global model
 };
 
 struct ModelRecord {

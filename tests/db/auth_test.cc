@@ -17,8 +17,8 @@ using AuthTest = DbTest;
 
 // Number of rows, over every table of the schema, whose text form contains `needle`.
 std::int64_t RowsContaining(Connection& conn, const std::string& needle) {
-  auto tables = conn.Query(
-      "SELECT quote_ident(tablename) FROM pg_tables WHERE schemaname = 'public'");
+  auto tables =
+      conn.Query("SELECT quote_ident(tablename) FROM pg_tables WHERE schemaname = 'public'");
   EXPECT_TRUE(tables.ok());
   std::int64_t hits = 0;
   for (int i = 0; i < tables->rows(); ++i) {
@@ -45,8 +45,9 @@ TEST(Tokens, AreRandomHexAndHashWithSha256) {
 }
 
 TEST_F(AuthTest, CreatedDeviceAuthenticatesWithItsToken) {
-  auto creds = CreateDevice(*conn_, {.patient_id = "P0001", .device_id = "D0001",
-                                     .study_id = "S1", .timezone = "Europe/Berlin"});
+  auto creds = CreateDevice(
+      *conn_,
+      {.patient_id = "P0001", .device_id = "D0001", .study_id = "S1", .timezone = "Europe/Berlin"});
   ASSERT_TRUE(creds.ok()) << creds.status().ToString();
   EXPECT_EQ(creds->device_id, "D0001");
   auto id = AuthenticateDevice(*conn_, creds->token);
@@ -76,7 +77,7 @@ TEST_F(AuthTest, PlainTokenIsNowhereInTheDatabase) {
   EXPECT_EQ(device->device_id.size(), 13u);  // generated "D" + 12 hex
   for (const std::string& token : {device->token, user->token}) {
     EXPECT_EQ(RowsContaining(*conn_, token), 0);
-    EXPECT_EQ(RowsContaining(*conn_, ToHex(token)), 0);  // nor its bytes as bytea
+    EXPECT_EQ(RowsContaining(*conn_, ToHex(token)), 0);          // nor its bytes as bytea
     EXPECT_EQ(RowsContaining(*conn_, ToHex(Sha256(token))), 1);  // only its hash, once
   }
 }
@@ -134,9 +135,7 @@ TEST_F(AuthTest, EnsureAdminTokenCreatesA0600FileOnceThenAuthenticates) {
   ASSERT_TRUE(users.ok());
   EXPECT_EQ(users->GetInt64(0, 0), 1);
 
-  {
-    std::ofstream(file, std::ios::trunc) << std::string(64, 'a') << "\n";
-  }
+  { std::ofstream(file, std::ios::trunc) << std::string(64, 'a') << "\n"; }
   EXPECT_EQ(EnsureAdminToken(*conn_, file).status().code(), motion::StatusCode::kUnauthenticated);
   std::filesystem::remove_all(dir);
 }

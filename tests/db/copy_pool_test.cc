@@ -31,16 +31,27 @@ TEST(CopyEncoder, WritesThePgcopyHeaderRowsAndTrailer) {
 }
 
 TEST_F(CopyTest, BinaryRoundTripIsBitExact) {
-  ASSERT_TRUE(conn_->Exec("CREATE TABLE rt (i2 int2, i4 int4, i8 int8, f4 real, f8 float8, "
-                          "t text, b bytea, ts timestamptz)").ok());
+  ASSERT_TRUE(conn_
+                  ->Exec("CREATE TABLE rt (i2 int2, i4 int4, i8 int8, f4 real, f8 float8, "
+                         "t text, b bytea, ts timestamptz)")
+                  .ok());
   std::mt19937 rng(7);
-  std::vector<float> floats = {0.0f, -0.0f, 1.0f / 3.0f, std::numeric_limits<float>::denorm_min(),
+  std::vector<float> floats = {0.0f,
+                               -0.0f,
+                               1.0f / 3.0f,
+                               std::numeric_limits<float>::denorm_min(),
                                std::numeric_limits<float>::max(),
                                std::numeric_limits<float>::lowest(),
-                               std::numeric_limits<float>::infinity(), -9.80665f};
-  std::vector<double> doubles = {0.0, -0.0, 1.0 / 3.0, std::numeric_limits<double>::denorm_min(),
+                               std::numeric_limits<float>::infinity(),
+                               -9.80665f};
+  std::vector<double> doubles = {0.0,
+                                 -0.0,
+                                 1.0 / 3.0,
+                                 std::numeric_limits<double>::denorm_min(),
                                  std::numeric_limits<double>::max(),
-                                 -std::numeric_limits<double>::infinity(), 1e-300, 86399.99};
+                                 -std::numeric_limits<double>::infinity(),
+                                 1e-300,
+                                 86399.99};
   std::uniform_int_distribution<std::uint32_t> bits;
   while (floats.size() < 500) {
     const float f = std::bit_cast<float>(bits(rng));
@@ -66,16 +77,20 @@ TEST_F(CopyTest, BinaryRoundTripIsBitExact) {
           .Int8(static_cast<std::int64_t>(i) << 40)
           .Float4(floats[i])
           .Float8(doubles[i]);
-      if (i % 5 == 0) copy->Null(); else copy->Text("row " + std::to_string(i) + " äö");
+      if (i % 5 == 0)
+        copy->Null();
+      else
+        copy->Text("row " + std::to_string(i) + " äö");
       copy->Bytea(blobs[i]).TimestamptzMicros(1764576000000000LL + static_cast<std::int64_t>(i));
     }
     auto rows = copy->Finish();
     ASSERT_TRUE(rows.ok()) << rows.status().ToString();
     EXPECT_EQ(*rows, static_cast<std::int64_t>(floats.size()));
   }
-  auto r = conn_->Query("SELECT i2, i4, i8, f4, f8, t, b, "
-                        "(EXTRACT(EPOCH FROM ts) * 1000000)::int8 FROM rt ORDER BY i2",
-                        Params(), ResultFormat::kBinary);
+  auto r = conn_->Query(
+      "SELECT i2, i4, i8, f4, f8, t, b, "
+      "(EXTRACT(EPOCH FROM ts) * 1000000)::int8 FROM rt ORDER BY i2",
+      Params(), ResultFormat::kBinary);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   ASSERT_EQ(r->rows(), static_cast<int>(floats.size()));
   for (int row = 0; row < r->rows(); ++row) {
@@ -84,9 +99,11 @@ TEST_F(CopyTest, BinaryRoundTripIsBitExact) {
     EXPECT_EQ(r->GetInt64(row, 1), static_cast<std::int32_t>(i * 1000003));
     EXPECT_EQ(r->GetInt64(row, 2), static_cast<std::int64_t>(i) << 40);
     EXPECT_EQ(std::bit_cast<std::uint32_t>(static_cast<float>(r->GetDouble(row, 3))),
-              std::bit_cast<std::uint32_t>(floats[i])) << row;
+              std::bit_cast<std::uint32_t>(floats[i]))
+        << row;
     EXPECT_EQ(std::bit_cast<std::uint64_t>(r->GetDouble(row, 4)),
-              std::bit_cast<std::uint64_t>(doubles[i])) << row;
+              std::bit_cast<std::uint64_t>(doubles[i]))
+        << row;
     if (i % 5 == 0) {
       EXPECT_TRUE(r->IsNull(row, 5));
     } else {
@@ -154,10 +171,15 @@ TEST_F(PoolTest, SixteenThreadsShareFourConnections) {
     threads.emplace_back([&, t] {
       for (int i = 0; i < 40; ++i) {
         auto h = pool.Acquire();
-        if (!h.ok()) { ++failed; continue; }
-        auto r = (*h)->Prepared("pool_add", "SELECT $1::int8 + $2::int8",
-                                Params().Int8(t).Int8(i));
-        if (r.ok() && r->GetInt64(0, 0) == t + i) ++ok; else ++failed;
+        if (!h.ok()) {
+          ++failed;
+          continue;
+        }
+        auto r = (*h)->Prepared("pool_add", "SELECT $1::int8 + $2::int8", Params().Int8(t).Int8(i));
+        if (r.ok() && r->GetInt64(0, 0) == t + i)
+          ++ok;
+        else
+          ++failed;
       }
     });
   }

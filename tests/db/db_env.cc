@@ -40,8 +40,10 @@ std::string DbEnvironment::NewDatabase(const std::string& template_db) {
   auto admin = Connection::Open(pg_->ConnInfo("postgres"));
   if (!admin.ok()) return "";
   // Identifiers cannot be parameters; both names are generated here, not user input.
-  if (!(*admin)->Exec("CREATE DATABASE " + name + " TEMPLATE " + template_db +
-                          " STRATEGY FILE_COPY").ok()) return "";
+  if (!(*admin)
+           ->Exec("CREATE DATABASE " + name + " TEMPLATE " + template_db + " STRATEGY FILE_COPY")
+           .ok())
+    return "";
   return pg_->ConnInfo(name);
 }
 

@@ -10,9 +10,9 @@
 //
 // Usage: db_ingest_bench [--frames-per-chunk 1000] [--chunks-per-call 8] [--seconds 4]
 //                        [--threads 1,16] [--bytes-per-frame 12] [--keep DIR]
-#include <CLI/CLI.hpp>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -104,8 +104,7 @@ Outcome RunWriters(const std::string& conninfo, int writers, double seconds,
 }
 
 std::int64_t RelationBytes(Connection& conn, const char* table) {
-  auto r = conn.Query("SELECT pg_total_relation_size($1::text::regclass)",
-                      Params().Text(table));
+  auto r = conn.Query("SELECT pg_total_relation_size($1::text::regclass)", Params().Text(table));
   return r.ok() ? r->GetInt64(0, 0) : -1;
 }
 
@@ -123,9 +122,9 @@ int Main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   const std::filesystem::path root =
-      keep.empty() ? std::filesystem::temp_directory_path() /
-                         ("ambulo_bench_" + std::to_string(::getpid()))
-                   : std::filesystem::path(keep);
+      keep.empty()
+          ? std::filesystem::temp_directory_path() / ("ambulo_bench_" + std::to_string(::getpid()))
+          : std::filesystem::path(keep);
   PgCluster cluster({.root = root, .port = 0, .durable = true});
   motion::Status s = cluster.Init();
   if (s.ok()) s = cluster.Start();
@@ -144,20 +143,22 @@ int Main(int argc, char** argv) {
       !e.ok()) {
     Die("baseline table", e);
   }
-  auto settings = conn.Query("SELECT current_setting('fsync'), "
-                             "current_setting('synchronous_commit'), version()");
+  auto settings = conn.Query(
+      "SELECT current_setting('fsync'), "
+      "current_setting('synchronous_commit'), version()");
   std::fprintf(stderr, "cluster %s: fsync=%s synchronous_commit=%s\n%s\n", root.c_str(),
                settings->GetString(0, 0).c_str(), settings->GetString(0, 1).c_str(),
                settings->GetString(0, 2).c_str());
 
   const std::int64_t frames_per_call =
       static_cast<std::int64_t>(cfg.frames_per_chunk) * cfg.chunks_per_call;
-  const std::size_t chunk_bytes =
-      static_cast<std::size_t>(cfg.frames_per_chunk) * static_cast<std::size_t>(cfg.bytes_per_frame);
-  std::printf("db_ingest_bench: %d frames/chunk, %d chunks/call (%lld frames/call), %zu bytes/"
-              "chunk, %.1f s per measurement, durable commits\n",
-              cfg.frames_per_chunk, cfg.chunks_per_call, static_cast<long long>(frames_per_call),
-              chunk_bytes, cfg.seconds);
+  const std::size_t chunk_bytes = static_cast<std::size_t>(cfg.frames_per_chunk) *
+                                  static_cast<std::size_t>(cfg.bytes_per_frame);
+  std::printf(
+      "db_ingest_bench: %d frames/chunk, %d chunks/call (%lld frames/call), %zu bytes/"
+      "chunk, %.1f s per measurement, durable commits\n",
+      cfg.frames_per_chunk, cfg.chunks_per_call, static_cast<long long>(frames_per_call),
+      chunk_bytes, cfg.seconds);
   std::printf("%-8s %8s %16s %12s %16s %10s\n", "method", "threads", "frames/s", "commits/s",
               "stored B/frame", "ratio");
 
@@ -167,8 +168,8 @@ int Main(int argc, char** argv) {
     // Chunked: every writer has its own session; chunk payloads are random bytes.
     auto chunk_setup = [&](Connection& c, int w) {
       const std::string sid = SessionUuid(run, w);
-      motion::Status b = BeginSession(c, {sid, "PBENCH", device->device_id,
-                                          "2026-12-01T08:00:00Z", "{}"});
+      motion::Status b =
+          BeginSession(c, {sid, "PBENCH", device->device_id, "2026-12-01T08:00:00Z", "{}"});
       if (!b.ok()) Die("begin", b);
       std::mt19937 rng(static_cast<unsigned>(1000 * run + w));
       std::vector<ChunkRow> batch(static_cast<std::size_t>(cfg.chunks_per_call));
@@ -198,8 +199,8 @@ int Main(int argc, char** argv) {
     };
     (void)conn.Exec("CHECKPOINT");
     const std::int64_t chunks_before = RelationBytes(conn, "raw_chunks");
-    Outcome chunked = RunWriters(conninfo, writers, cfg.seconds, frames_per_call, chunk_setup,
-                                 chunk_step);
+    Outcome chunked =
+        RunWriters(conninfo, writers, cfg.seconds, frames_per_call, chunk_setup, chunk_step);
     const std::int64_t chunks_after = RelationBytes(conn, "raw_chunks");
 
     // Naive: one row per frame, binary COPY, one commit per call.
@@ -227,7 +228,12 @@ int Main(int argc, char** argv) {
         copy->BeginRow(8)
             .Bytea(uuid_bytes)
             .Float8(static_cast<double>(i * frames_per_call + f) / 100.0)
-            .Float4(v[0]).Float4(v[1]).Float4(v[2]).Float4(v[3]).Float4(v[4]).Float4(v[5]);
+            .Float4(v[0])
+            .Float4(v[1])
+            .Float4(v[2])
+            .Float4(v[3])
+            .Float4(v[4])
+            .Float4(v[5]);
       }
       auto rows = copy->Finish();
       if (!rows.ok()) return rows.status();
@@ -235,8 +241,8 @@ int Main(int argc, char** argv) {
     };
     (void)conn.Exec("CHECKPOINT");
     const std::int64_t naive_before = RelationBytes(conn, "imu_samples");
-    Outcome naive = RunWriters(conninfo, writers, cfg.seconds, frames_per_call, naive_setup,
-                               naive_step);
+    Outcome naive =
+        RunWriters(conninfo, writers, cfg.seconds, frames_per_call, naive_setup, naive_step);
     const std::int64_t naive_after = RelationBytes(conn, "imu_samples");
 
     const double ratio = naive.frames_per_s > 0 ? chunked.frames_per_s / naive.frames_per_s : 0;

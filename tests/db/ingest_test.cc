@@ -43,8 +43,8 @@ class IngestTest : public DbTest {
     ASSERT_TRUE(CreateDevice(*conn_, {.patient_id = "P0002", .device_id = "D0002"}).ok());
   }
   void Begin() {
-    motion::Status s = BeginSession(*conn_, {kSession, "P0001", "D0001", "2026-12-01T08:00:00Z",
-                                             kMeta});
+    motion::Status s =
+        BeginSession(*conn_, {kSession, "P0001", "D0001", "2026-12-01T08:00:00Z", kMeta});
     ASSERT_TRUE(s.ok()) << s.ToString();
   }
   std::mt19937 rng_{42};
@@ -57,25 +57,28 @@ TEST_F(IngestTest, BeginSessionIsIdempotentForItsDeviceOnly) {
   const char* reordered =
       R"({"sensors":[{"rate_hz":100.0,"id":"right_wrist"}],"patient_id":"P0001",)"
       R"("format":"ambulo-session/1"})";
-  EXPECT_TRUE(BeginSession(*conn_, {kSession, "P0001", "D0001", "2026-12-01T08:00:00Z",
-                                    reordered}).ok());
-  EXPECT_EQ(BeginSession(*conn_, {kSession, "P0002", "D0002", "2026-12-01T08:00:00Z", kMeta})
-                .code(),
-            motion::StatusCode::kAlreadyExists);
+  EXPECT_TRUE(
+      BeginSession(*conn_, {kSession, "P0001", "D0001", "2026-12-01T08:00:00Z", reordered}).ok());
+  EXPECT_EQ(
+      BeginSession(*conn_, {kSession, "P0002", "D0002", "2026-12-01T08:00:00Z", kMeta}).code(),
+      motion::StatusCode::kAlreadyExists);
   EXPECT_EQ(BeginSession(*conn_, {kSession, "P0001", "D0001", "2026-12-01T08:00:00Z",
-                                  R"({"format": "other"})"}).code(),
-            motion::StatusCode::kFailedPrecondition);
-  EXPECT_EQ(BeginSession(*conn_, {kSession, "P0001", "D0001", "2026-12-01T09:00:00Z", kMeta})
+                                  R"({"format": "other"})"})
                 .code(),
             motion::StatusCode::kFailedPrecondition);
-  EXPECT_EQ(BeginSession(*conn_, {"not-a-uuid", "P0001", "D0001", "2026-12-01T08:00:00Z", kMeta})
-                .code(),
-            motion::StatusCode::kInvalidArgument);
+  EXPECT_EQ(
+      BeginSession(*conn_, {kSession, "P0001", "D0001", "2026-12-01T09:00:00Z", kMeta}).code(),
+      motion::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(
+      BeginSession(*conn_, {"not-a-uuid", "P0001", "D0001", "2026-12-01T08:00:00Z", kMeta}).code(),
+      motion::StatusCode::kInvalidArgument);
   EXPECT_EQ(BeginSession(*conn_, {"1f9a4c52-6a55-4c0e-9a8e-2b1d1d3c7e11", "P0001", "D0001",
-                                  "2026-12-01T08:00:00Z", "{broken"}).code(),
+                                  "2026-12-01T08:00:00Z", "{broken"})
+                .code(),
             motion::StatusCode::kInvalidArgument);
   EXPECT_EQ(BeginSession(*conn_, {"2f9a4c52-6a55-4c0e-9a8e-2b1d1d3c7e11", "P9999", "D0001",
-                                  "2026-12-01T08:00:00Z", kMeta}).code(),
+                                  "2026-12-01T08:00:00Z", kMeta})
+                .code(),
             motion::StatusCode::kFailedPrecondition);  // unknown patient
 }
 
@@ -192,9 +195,9 @@ TEST_F(IngestTest, FinishEnqueuesExactlyOneJobOnlyWhenComplete) {
   auto d = StoreChunks(*conn_, kSession, dup);
   ASSERT_TRUE(d.ok());
   EXPECT_EQ(d->outcomes[0], ChunkOutcome::kDuplicate);
-  EXPECT_EQ(StoreChunks(*conn_, kSession, std::vector<ChunkRow>{MakeChunk(9, rng_)})
-                .status().code(),
-            motion::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(
+      StoreChunks(*conn_, kSession, std::vector<ChunkRow>{MakeChunk(9, rng_)}).status().code(),
+      motion::StatusCode::kFailedPrecondition);
   EXPECT_EQ(GetSessionStatus(*conn_, "5f9a4c52-6a55-4c0e-9a8e-2b1d1d3c7e11").status().code(),
             motion::StatusCode::kNotFound);
 }
@@ -204,7 +207,8 @@ TEST_F(IngestTest, ConcurrentUploadersOfTheSameChunksStoreEachOnce) {
   constexpr int kThreads = 8;
   constexpr int kChunks = 64;
   std::vector<ChunkRow> all;
-  for (int s = 0; s < kChunks; ++s) all.push_back(MakeChunk(static_cast<std::uint64_t>(s), rng_, 200));
+  for (int s = 0; s < kChunks; ++s)
+    all.push_back(MakeChunk(static_cast<std::uint64_t>(s), rng_, 200));
   std::atomic<int> stored{0}, duplicate{0}, errors{0};
   std::vector<std::thread> threads;
   for (int t = 0; t < kThreads; ++t) {
@@ -224,9 +228,12 @@ TEST_F(IngestTest, ConcurrentUploadersOfTheSameChunksStoreEachOnce) {
           continue;
         }
         for (ChunkOutcome o : r->outcomes) {
-          if (o == ChunkOutcome::kStored) ++stored;
-          else if (o == ChunkOutcome::kDuplicate) ++duplicate;
-          else ++errors;
+          if (o == ChunkOutcome::kStored)
+            ++stored;
+          else if (o == ChunkOutcome::kDuplicate)
+            ++duplicate;
+          else
+            ++errors;
         }
       }
     });
@@ -274,13 +281,14 @@ TEST_F(IngestTest, ForEachChunkPagesInSeqOrder) {
   for (std::uint64_t s : {5, 0, 3, 1, 4, 2, 6}) batch.push_back(MakeChunk(s, rng_, 64));
   ASSERT_TRUE(StoreChunks(*conn_, kSession, batch).ok());
   std::vector<std::uint64_t> seen;
-  ASSERT_TRUE(ForEachChunk(*conn_, kSession,
-                           [&](const StoredChunk& c) {
-                             seen.push_back(c.seq);
-                             EXPECT_EQ(c.content_sha256, Sha256(c.data));
-                             return motion::Status::Ok();
-                           },
-                           /*batch=*/2)
+  ASSERT_TRUE(ForEachChunk(
+                  *conn_, kSession,
+                  [&](const StoredChunk& c) {
+                    seen.push_back(c.seq);
+                    EXPECT_EQ(c.content_sha256, Sha256(c.data));
+                    return motion::Status::Ok();
+                  },
+                  /*batch=*/2)
                   .ok());
   EXPECT_EQ(seen, (std::vector<std::uint64_t>{0, 1, 2, 3, 4, 5, 6}));
   // The callback's error stops the iteration and is returned.

@@ -72,7 +72,10 @@ TEST_F(JobsTest, EightConcurrentWorkersNeverClaimAJobTwice) {
       const std::string me = "worker-" + std::to_string(w);
       while (true) {
         auto job = Claim(*conn, me, {"work"}, 60);
-        if (!job.ok()) { ++errors; return; }
+        if (!job.ok()) {
+          ++errors;
+          return;
+        }
         if (!job->has_value()) return;
         {
           std::lock_guard<std::mutex> lock(mu);
@@ -133,8 +136,10 @@ TEST_F(JobsTest, FailuresBackOffExponentiallyAndEndFailed) {
       auto immediately = Claim(*conn_, "w", {"flaky"}, 30);
       ASSERT_TRUE(immediately.ok());
       EXPECT_FALSE(immediately->has_value());
-      auto r = conn_->Query("SELECT EXTRACT(EPOCH FROM run_after - updated_at)::float8 FROM jobs "
-                            "WHERE job_id = $1", Params().Int8(*id));
+      auto r = conn_->Query(
+          "SELECT EXTRACT(EPOCH FROM run_after - updated_at)::float8 FROM jobs "
+          "WHERE job_id = $1",
+          Params().Int8(*id));
       ASSERT_TRUE(r.ok());
       delays.push_back(r->GetDouble(0, 0));
     }

@@ -36,8 +36,8 @@ TEST(EmbeddedMigrations, AreSortedNumberedAndNonEmpty) {
   EXPECT_EQ(migrations[0].name, "0001_init");
   for (std::size_t i = 0; i < migrations.size(); ++i) {
     EXPECT_FALSE(migrations[i].sql.empty());
-    EXPECT_EQ(migrations[i].name.substr(0, 4), std::string(4 - std::to_string(i + 1).size(), '0') +
-                                                   std::to_string(i + 1));
+    EXPECT_EQ(migrations[i].name.substr(0, 4),
+              std::string(4 - std::to_string(i + 1).size(), '0') + std::to_string(i + 1));
     if (i > 0) {
       EXPECT_LT(migrations[i - 1].name, migrations[i].name);
     }
@@ -62,10 +62,10 @@ TEST_F(MigrateTest, AppliesAllOnceAndIsIdempotent) {
   ASSERT_TRUE(count.ok());
   EXPECT_EQ(count->GetInt64(0, 0), static_cast<std::int64_t>(EmbeddedNames().size()));
 
-  for (const char* table : {"patients", "studies", "study_patients", "devices", "users",
-                            "user_studies", "sessions", "raw_chunks", "jobs", "context_segments",
-                            "activity_bouts", "daily_summaries", "calibrations", "trajectories",
-                            "models", "alerts", "audit_log"}) {
+  for (const char* table :
+       {"patients", "studies", "study_patients", "devices", "users", "user_studies", "sessions",
+        "raw_chunks", "jobs", "context_segments", "activity_bouts", "daily_summaries",
+        "calibrations", "trajectories", "models", "alerts", "audit_log"}) {
     auto r = conn->Query("SELECT to_regclass($1::text) IS NOT NULL", Params().Text(table));
     ASSERT_TRUE(r.ok());
     EXPECT_TRUE(r->GetBool(0, 0)) << table;

@@ -15,15 +15,17 @@ using AuditTest = DbTest;
 TEST_F(ModelsTest, ActivationKeepsOneActivePerKindAndPatientOverridesGlobal) {
   ASSERT_TRUE(EnsurePatient(*conn_, "P1").ok());
   const std::string payload("\x00\x01\xff model", 9);
-  auto v1 = StoreModel(*conn_, {.kind = "activity", .version = "v1", .payload = payload,
+  auto v1 = StoreModel(*conn_, {.kind = "activity",
+                                .version = "v1",
+                                .payload = payload,
                                 .training_report_json = R"({"accuracy": 0.9})"});
   auto v2 = StoreModel(*conn_, {.kind = "activity", .version = "v2", .payload = "two"});
-  auto p1 = StoreModel(*conn_, {.kind = "activity", .version = "v1", .payload = "mine",
-                                .patient_id = "P1"});
+  auto p1 = StoreModel(
+      *conn_, {.kind = "activity", .version = "v1", .payload = "mine", .patient_id = "P1"});
   ASSERT_TRUE(v1.ok() && v2.ok() && p1.ok()) << v1.status().ToString();
-  EXPECT_EQ(StoreModel(*conn_, {.kind = "activity", .version = "v1", .payload = "x"})
-                .status().code(),
-            motion::StatusCode::kAlreadyExists);
+  EXPECT_EQ(
+      StoreModel(*conn_, {.kind = "activity", .version = "v1", .payload = "x"}).status().code(),
+      motion::StatusCode::kAlreadyExists);
   EXPECT_EQ(CurrentModel(*conn_, "activity").status().code(), motion::StatusCode::kNotFound);
 
   ASSERT_TRUE(ActivateModel(*conn_, *v1).ok());
@@ -55,10 +57,10 @@ TEST_F(AuditTest, RecordsEntriesWithOptionalPatient) {
   ASSERT_TRUE(RecordAudit(*conn_, "user:1", "device.create", "P1", R"({"device": "D1"})").ok());
   ASSERT_TRUE(RecordAudit(*conn_, "system", "migrate", "").ok());
   EXPECT_EQ(RecordAudit(*conn_, "", "x", "").code(), motion::StatusCode::kInvalidArgument);
-  EXPECT_EQ(RecordAudit(*conn_, "a", "b", "", "{bad").code(),
-            motion::StatusCode::kInvalidArgument);
-  auto r = conn_->Query("SELECT actor, action, COALESCE(patient_id, '-'), detail->>'device' "
-                        "FROM audit_log ORDER BY audit_id");
+  EXPECT_EQ(RecordAudit(*conn_, "a", "b", "", "{bad").code(), motion::StatusCode::kInvalidArgument);
+  auto r = conn_->Query(
+      "SELECT actor, action, COALESCE(patient_id, '-'), detail->>'device' "
+      "FROM audit_log ORDER BY audit_id");
   ASSERT_TRUE(r.ok());
   ASSERT_EQ(r->rows(), 2);
   EXPECT_EQ(r->GetString(0, 2), "P1");
