@@ -2,6 +2,7 @@
 # binaries need no files at run time; editing a file re-runs CMake (CMAKE_CONFIGURE_DEPENDS).
 set(AMBULO_DB_MIGRATIONS
   migrations/0001_init.sql
+  migrations/0002_jobs_eligible_index.sql
 )
 set(AMBULO_DB_MIGRATION_ENTRIES "")
 foreach(migration IN LISTS AMBULO_DB_MIGRATIONS)

@@ -190,5 +190,19 @@ TEST_F(JobsTest, OldestQueuedAgeCountsOnlyEligibleJobs) {
   EXPECT_EQ(*depth, 1);
 }
 
+TEST_F(JobsTest, ClaimQueryCanUseTheLiveJobsIndex) {
+  // Seq scans off: the plan shows whether the partial index of migration 0002 is applicable to
+  // Claim's predicate (the planner must prove it implies state IN ('queued', 'running')).
+  ASSERT_TRUE(conn_->Exec("SET enable_seqscan = off").ok());
+  auto r = conn_->Query(
+      "EXPLAIN SELECT job_id FROM jobs WHERE ((state = 'queued' AND run_after <= now()) "
+      "OR (state = 'running' AND lease_expires_at < now() AND attempts < max_attempts)) "
+      "ORDER BY run_after, job_id LIMIT 1 FOR UPDATE SKIP LOCKED");
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  std::string plan;
+  for (int i = 0; i < r->rows(); ++i) plan += r->GetString(i, 0) + "\n";
+  EXPECT_NE(plan.find("jobs_eligible_idx"), std::string::npos) << plan;
+}
+
 }  // namespace
 }  // namespace ambulo::storage::db
