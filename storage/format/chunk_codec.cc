@@ -5,8 +5,8 @@
 //   byte 1   kind: 0 = empty payload (nothing follows), 1 = IMU columnar, 2 = protobuf
 //   rest     one zstd frame (with content size and checksum) of the kind's body
 //
-// Kind 2 (Wi-Fi, audio, skeleton, hand, labels, and IMU blocks whose shape is inconsistent): the
-// body is the serialized ChunkPayload.
+// Kind 2 (Wi-Fi, audio, skeleton, hand, labels, and IMU blocks whose shape is inconsistent or
+// that carry unknown fields): the body is the serialized ChunkPayload.
 //
 // Kind 1 (IMU): the body is columnar, all integers little-endian:
 //   u8 flags (bit 0 has_mag, bit 1 has_quat), u32 frames n, u32 id length, id bytes,
@@ -835,10 +835,16 @@ StatusOr<ambulo::v1::ChunkPayload> DecodeImu(Source in, Scratch& s, std::string*
 
 StatusOr<std::string> EncodeChunk(const ambulo::v1::ChunkPayload& payload) {
   Scratch& s = ThreadScratch();
-  if (payload.data_case() == ambulo::v1::ChunkPayload::DATA_NOT_SET) {
+  if (payload.data_case() == ambulo::v1::ChunkPayload::DATA_NOT_SET &&
+      payload.GetReflection()->GetUnknownFields(payload).empty()) {
     return std::string{static_cast<char>(kCodecV1), static_cast<char>(kKindEmpty)};
   }
-  if (payload.has_imu() && ImuShapeOk(payload.imu())) return EncodeImu(payload.imu(), s);
+  // Columnar only when nothing would be lost: unknown fields (from a newer schema) go verbatim.
+  if (payload.has_imu() && ImuShapeOk(payload.imu()) &&
+      payload.GetReflection()->GetUnknownFields(payload).empty() &&
+      payload.imu().GetReflection()->GetUnknownFields(payload.imu()).empty()) {
+    return EncodeImu(payload.imu(), s);
+  }
   const std::size_t size = payload.ByteSizeLong();
   if (size > kMaxDecodedBytes) {
     return Status(StatusCode::kResourceExhausted,

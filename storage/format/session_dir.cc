@@ -398,6 +398,8 @@ StatusOr<motion::SessionMeta> ParseSessionJson(std::string_view text) {
     int line = 1;
     for (std::size_t i = 0; i + 1 < byte; ++i) line += text[i] == '\n' ? 1 : 0;
     return InvalidArgument("session.json:" + std::to_string(line) + ": invalid JSON: " + e.what());
+  } catch (const Json::exception& e) {  // e.g. out_of_range for a number like 1e999
+    return InvalidArgument(std::string("session.json: invalid JSON: ") + e.what());
   }
   if (!j.is_object()) return InvalidArgument("session.json: expected a JSON object");
 
@@ -651,7 +653,8 @@ std::string SessionJsonText(const motion::SessionMeta& meta) {
   j["sensors"] = std::move(sensors);
   if (meta.has_camera) j["camera"] = {{"up", UpJson(meta.camera_up)}};
   if (meta.has_hand_tracker) j["hand_tracker"] = {{"up", UpJson(meta.hand_tracker_up)}};
-  return j.dump(2) + "\n";
+  // Invalid UTF-8 in a string is replaced rather than thrown.
+  return j.dump(2, ' ', false, Json::error_handler_t::replace) + "\n";
 }
 
 std::string ImuCsvText(const motion::ImuStream& imu) {
