@@ -39,18 +39,31 @@ class ImuWindows {
   double front() const { return t_.front(); }
   double back() const { return t_.back(); }
 
-  // Mean over samples in [c − h, c + h); with none inside, linear interpolation at c between
-  // neighbours closer than 3 IMU intervals. False when the IMU does not cover c.
+  // Triangle-weighted mean over samples in (c − h, c + h), weight 1 − |t − c| / h. With h the
+  // camera interval this is the kernel that the second difference of positions sampled every h
+  // applies to the true acceleration, so both sides see the same averaging. With no sample
+  // inside, linear interpolation at c between neighbours closer than 3 IMU intervals. False
+  // when the IMU does not cover c.
   bool At(double c, double h, Eigen::Vector3d* acc, Eigen::Vector3d* gyro) const {
     const std::size_t n = t_.size();
-    if (n < 2 || c < t_.front() - h || c > t_.back() + h) return false;
-    const auto lo = static_cast<std::size_t>(std::lower_bound(t_.begin(), t_.end(), c - h) - t_.begin());
+    if (n < 2 || c < t_.front() - 0.5 * h || c > t_.back() + 0.5 * h) return false;
+    const auto lo = static_cast<std::size_t>(std::upper_bound(t_.begin(), t_.end(), c - h) - t_.begin());
     const auto hi = static_cast<std::size_t>(std::lower_bound(t_.begin(), t_.end(), c + h) - t_.begin());
     if (hi > lo) {
-      const double k = static_cast<double>(hi - lo);
-      *acc = (acc_[hi] - acc_[lo]) / k;
-      *gyro = (gyro_[hi] - gyro_[lo]) / k;
-      return true;
+      Eigen::Vector3d sa = Eigen::Vector3d::Zero(), sg = Eigen::Vector3d::Zero();
+      double sw = 0;
+      for (std::size_t i = lo; i < hi; ++i) {
+        const double w = 1.0 - std::abs(t_[i] - c) / h;
+        if (w <= 0) continue;
+        sa += w * (acc_[i + 1] - acc_[i]);
+        sg += w * (gyro_[i + 1] - gyro_[i]);
+        sw += w;
+      }
+      if (sw > 0) {
+        *acc = sa / sw;
+        *gyro = sg / sw;
+        return true;
+      }
     }
     const auto j = static_cast<std::size_t>(std::upper_bound(t_.begin(), t_.end(), c) - t_.begin());
     if (j == 0 || j >= n) return false;
@@ -487,7 +500,7 @@ StatusOr<CalibrationResult> Calibrate(const Session& session, std::string_view s
                               std::to_string(params.warmup_frames + 3) + " consecutive frames");
 
   const ImuWindows windows(*imu);
-  const double half = 0.5 * cam_dt;
+  const double half = cam_dt;
   double offset = 0.0;
   if (params.time_offset_s) {
     offset = *params.time_offset_s;

@@ -5,7 +5,8 @@
 // twice; gravity along camera.up is added, and the result is rotated into the frame the sensor
 // *should* have through the joint orientation and the nominal mounting quaternion:
 //   r = (q_joint ⊗ q_mount)* ⊗ (p̈ + g·up) ⊗ (q_joint ⊗ q_mount).
-// The IMU's accelerometer m is box-averaged over each camera frame and passed through the same
+// The IMU's accelerometer m is averaged with the triangle kernel of the second difference (half-width
+// one camera interval) and passed through the same
 // smoother, so both signals see the same filter (the smoother and differentiation are linear and
 // time-invariant, so they commute) and the smoother's lag cancels. A cherry-picking filter keeps
 // frames where the joint is tracked (for a wrist also the thumb tracked and the hand open) and
