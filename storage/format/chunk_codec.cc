@@ -3,7 +3,7 @@
 // Layout of an encoded chunk:
 //   byte 0   codec version (kCodecV1 = 1)
 //   byte 1   kind: 0 = empty payload (nothing follows), 1 = IMU columnar, 2 = protobuf
-//   rest     one zstd frame (with content size and checksum) of the kind's body
+//   rest     one zstd frame (level 1, with content size and checksum) of the kind's body
 //
 // Kind 2 (Wi-Fi, audio, skeleton, hand, labels, and IMU blocks whose shape is inconsistent or
 // that carry unknown fields): the body is the serialized ChunkPayload.
@@ -73,7 +73,7 @@ constexpr std::uint8_t kCodecV1 = 1;
 constexpr std::uint8_t kKindEmpty = 0;
 constexpr std::uint8_t kKindImu = 1;
 constexpr std::uint8_t kKindProto = 2;
-constexpr int kZstdLevel = 3;
+constexpr int kZstdLevel = 1;  // level 3 gains < 1% on transformed columns, at 25% more time
 constexpr std::size_t kMaxDecodedBytes = std::size_t{256} << 20;
 // |k| bound of the quantized mode: products k * step are exact in double for float steps.
 constexpr std::int64_t kMaxQuantized = std::int64_t{1} << 24;
@@ -431,12 +431,18 @@ bool DecodeTime(Source& in, std::size_t n, Scratch& s, double* t, std::string* d
 // ---- float channels ----
 
 bool Verify(const float* x, const std::int32_t* k, std::size_t n, double step) {
-  std::uint32_t diff = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const float v = static_cast<float>(static_cast<double>(k[i]) * step);
-    diff |= std::bit_cast<std::uint32_t>(v) ^ std::bit_cast<std::uint32_t>(x[i]);
+  // Blocks of branch-free work; a wrong candidate usually fails in the first block.
+  constexpr std::size_t kBlock = 256;
+  for (std::size_t start = 0; start < n; start += kBlock) {
+    const std::size_t end = std::min(n, start + kBlock);
+    std::uint32_t diff = 0;
+    for (std::size_t i = start; i < end; ++i) {
+      const float v = static_cast<float>(static_cast<double>(k[i]) * step);
+      diff |= std::bit_cast<std::uint32_t>(v) ^ std::bit_cast<std::uint32_t>(x[i]);
+    }
+    if (diff != 0) return false;
   }
-  return diff == 0;
+  return true;
 }
 
 // Intersects the step intervals implied by values x[i] = round_to_float(k[i] * step) over the
@@ -519,23 +525,29 @@ double RealGcd(double a, double b, double tol) {
   return a;
 }
 
-// Step estimate -> exact k: refine the step from the largest value whose count is still
-// unambiguous, then from the largest value, then round every value.
-bool Integers(const float* x, std::size_t n, double s, double max_abs, std::int32_t* k, std::size_t* imax) {
-  // The range max - min pins the step down for channels far from zero (gravity).
-  const auto [lo_it, hi_it] = std::minmax_element(x, x + n);
-  const double spread = static_cast<double>(*hi_it) - static_cast<double>(*lo_it);
-  for (const double reach : {256.0, 65536.0, std::numeric_limits<double>::infinity()}) {
-    double best = spread <= reach * s ? spread : 0.0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const double a = std::abs(static_cast<double>(x[i]));
-      if (a <= reach * s && a > best) best = a;
+// Step estimate -> exact k: refine the step from the largest magnitude (or the range, for
+// channels far from zero) whose count is still unambiguous at each precision, then round every
+// value. `spread` is max - min.
+bool Integers(const float* x, std::size_t n, double s, double max_abs, double spread, std::int32_t* k,
+              std::size_t* imax) {
+  // One pass for the candidates of every precision level (thresholds from the first estimate).
+  constexpr double kReach[] = {256.0, 65536.0};
+  double best[2] = {0, 0};
+  for (std::size_t i = 0; i < n; ++i) {
+    const double a = std::abs(static_cast<double>(x[i]));
+    for (int r = 0; r < 2; ++r) {
+      if (a <= kReach[r] * s && a > best[r]) best[r] = a;
     }
-    if (best == 0) continue;
-    const double q = std::nearbyint(best / s);
-    if (q < 1 || std::abs(best / s - q) > 0.05) return false;
-    s = best / q;
-    if (best == max_abs) break;
+  }
+  for (int r = 0; r < 2; ++r) {
+    if (spread <= kReach[r] * s && spread > best[r]) best[r] = spread;
+  }
+  for (const double b : {best[0], best[1], max_abs}) {
+    if (b == 0) continue;
+    const double q = std::nearbyint(b / s);
+    if (q < 1 || std::abs(b / s - q) > 0.05) return false;
+    s = b / q;
+    if (b == max_abs) break;
   }
   const double inv = 1.0 / s;
   if (max_abs * inv > static_cast<double>(kMaxQuantized)) return false;
@@ -582,7 +594,7 @@ double EstimateStep(const Smallest& small, double tol) {
 bool Quantize(const float* x, std::size_t n, std::int32_t* k, double* step) {
   if (n == 0) return false;
   Smallest magnitudes, differences;
-  double max_abs = 0;
+  double max_abs = 0, xmin = x[0], xmax = x[0];
   std::uint32_t bad = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const std::uint32_t bits = std::bit_cast<std::uint32_t>(x[i]);
@@ -590,6 +602,8 @@ bool Quantize(const float* x, std::size_t n, std::int32_t* k, double* step) {
     bad |= static_cast<std::uint32_t>((bits & 0x7f800000u) == 0x7f800000u);
     const double a = std::abs(static_cast<double>(x[i]));
     max_abs = std::max(max_abs, a);
+    xmin = std::min(xmin, static_cast<double>(x[i]));
+    xmax = std::max(xmax, static_cast<double>(x[i]));
     if (a != 0) magnitudes.Offer(a);
     if (i > 0) {
       const double d = std::abs(static_cast<double>(x[i]) - static_cast<double>(x[i - 1]));
@@ -610,7 +624,7 @@ bool Quantize(const float* x, std::size_t n, std::int32_t* k, double* step) {
   for (const Smallest* small : {&magnitudes, &both}) {
     const double g = EstimateStep(*small, tol);
     std::size_t imax = 0;
-    if (!(g > tol) || !Integers(x, n, g, max_abs, k, &imax)) continue;
+    if (!(g > tol) || !Integers(x, n, g, max_abs, xmax - xmin, k, &imax)) continue;
     double lo, hi;
     const std::size_t stride = std::max<std::size_t>(1, n / 512);
     if (StepInterval(x, k, n, stride, imax, &lo, &hi) && PickStep(x, k, n, lo, hi, step) && *step <= kMaxStep) {

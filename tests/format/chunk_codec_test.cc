@@ -1,8 +1,15 @@
 #include "storage/format/chunk_codec.h"
 
 #include <gtest/gtest.h>
+#include <lzma.h>
 
 #include <bit>
+#include <charconv>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -287,6 +294,80 @@ TEST(ChunkCodec, RejectsTruncatedAndCorruptedChunksWithDataLoss) {
   }
   EXPECT_GT(caught, static_cast<int>(good.size()) * 2);
   EXPECT_EQ(DecodeChunk(good + "x").status().code(), motion::StatusCode::kDataLoss);
+}
+
+}  // namespace
+}  // namespace ambulo::storage::format
+
+namespace ambulo::storage::format {
+namespace {
+
+std::filesystem::path DataRoot() {
+  if (const char* env = std::getenv("AMBULO_DATA"); env != nullptr && *env != '\0') return env;
+  return std::filesystem::path(AMBULO_SOURCE_DIR) / ".." / "shared" / "data";
+}
+
+// Whole .xz file -> text; empty on any error.
+std::string ReadXz(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string packed((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  lzma_stream strm = LZMA_STREAM_INIT;
+  if (packed.empty() || lzma_stream_decoder(&strm, UINT64_MAX, 0) != LZMA_OK) return {};
+  std::string out;
+  char buf[1 << 16];
+  strm.next_in = reinterpret_cast<const std::uint8_t*>(packed.data());
+  strm.avail_in = packed.size();
+  lzma_ret ret = LZMA_OK;
+  while (ret == LZMA_OK) {
+    strm.next_out = reinterpret_cast<std::uint8_t*>(buf);
+    strm.avail_out = sizeof buf;
+    ret = lzma_code(&strm, LZMA_FINISH);
+    out.append(buf, sizeof buf - strm.avail_out);
+  }
+  lzma_end(&strm);
+  return ret == LZMA_STREAM_END ? out : std::string();
+}
+
+// Real NGIMU recording (x-io Gait-Tracking, 400 Hz, calibrated floats: not integer-quantized, an
+// irregular clock): the codec must stay bit-exact and well below the raw size on such data too.
+TEST(ChunkCodecRealData, XioGaitTrackingIsBitExactAndCompressed) {
+  const auto path = DataRoot() / "xio-gait-tracking" / "short_walk.csv.xz";
+  if (!std::filesystem::exists(path)) {
+    GTEST_SKIP() << "real data not found at " << path << " (set AMBULO_DATA to the dataset root)";
+  }
+  const std::string text = ReadXz(path);
+  ASSERT_FALSE(text.empty()) << "cannot decompress " << path;
+  ambulo::v1::ChunkPayload p;
+  auto* b = p.mutable_imu();
+  b->set_sensor_id("foot");
+  std::size_t pos = text.find('\n') + 1;  // skip the header
+  while (pos < text.size()) {
+    std::size_t end = text.find('\n', pos);
+    if (end == std::string::npos) end = text.size();
+    const char* c = text.data() + pos;
+    const char* e = text.data() + end;
+    double t = 0;
+    auto r = std::from_chars(c, e, t);
+    ASSERT_EQ(r.ec, std::errc());
+    b->add_t(t);
+    float v[6];
+    for (float& x : v) {
+      r = std::from_chars(r.ptr + 1, e, x);
+      ASSERT_EQ(r.ec, std::errc());
+    }
+    // CSV order gyro (deg/s), acc (g) -> ImuBlock order acc, gyro; units are irrelevant here.
+    for (int i : {3, 4, 5, 0, 1, 2}) b->add_values(v[i]);
+    pos = end + 1;
+  }
+  ASSERT_GT(b->t_size(), 16000);
+  std::size_t size = 0;
+  std::string describe;
+  ExpectBitExact(p, RoundTrip(p, &size, &describe));
+  const double per_frame = static_cast<double>(size) / b->t_size();
+  RecordProperty("bytes_per_frame", std::to_string(per_frame));
+  EXPECT_LT(per_frame, 0.75 * 28) << describe;
+  std::printf("xio short_walk: %d frames, %.2f bytes/frame (raw float32 28): %s\n", b->t_size(), per_frame,
+              describe.c_str());
 }
 
 }  // namespace

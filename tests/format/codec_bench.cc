@@ -3,6 +3,8 @@
 // measured in the same run. Usage: codec_bench [frames_per_chunk] [chunks]
 #include <zstd.h>
 
+#include <time.h>
+
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -19,11 +21,18 @@ using ambulo::storage::format::DecodeChunk;
 using ambulo::storage::format::EncodeChunk;
 using ambulo::storage::format::testdata::ImuSimOptions;
 using ambulo::storage::format::testdata::RealisticImuBlock;
-using Clock = std::chrono::steady_clock;
+// CPU time of this thread: the machine is shared, and wall time would mostly measure the other
+// processes; thread CPU time is what one core spends on the work.
+struct Clock {
+  using time_point = double;
+  static double now() {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  }
+};
 
-double Seconds(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
-}
+double Seconds(double a, double b) { return b - a; }
 
 struct Result {
   double encode_s = 0, decode_s = 0, bytes = 0;
@@ -31,7 +40,7 @@ struct Result {
   bool exact = true;
 };
 
-int Run(const char* name, ImuSimOptions opt, std::size_t chunks) {
+int Run(const char* name, ImuSimOptions opt, std::size_t chunks, bool print = true) {
   std::vector<ambulo::v1::ChunkPayload> payloads(chunks);
   const std::size_t frames_per_chunk = opt.frames;
   for (std::size_t c = 0; c < chunks; ++c) {
@@ -86,6 +95,7 @@ int Run(const char* name, ImuSimOptions opt, std::size_t chunks) {
   }
   ZSTD_freeCCtx(cctx);
   ZSTD_freeDCtx(dctx);
+  if (!print) return r.exact ? 0 : 1;
   const double frames = static_cast<double>(frames_per_chunk * chunks);
   const double raw32 = (1.0 + nc) * 4.0;
   std::printf(
@@ -107,10 +117,11 @@ int Run(const char* name, ImuSimOptions opt, std::size_t chunks) {
 int main(int argc, char** argv) {
   const std::size_t frames = argc > 1 ? std::strtoul(argv[1], nullptr, 10) : 10000;
   const std::size_t chunks = argc > 2 ? std::strtoul(argv[2], nullptr, 10) : 100;
-  std::printf("chunks of %zu frames x %zu chunks per case, one thread\n", frames, chunks);
+  std::printf("chunks of %zu frames x %zu chunks per case, one thread, rates in thread CPU time\n", frames, chunks);
   int rc = 0;
   ImuSimOptions o;
   o.frames = frames;
+  rc |= Run("warm-up", o, 3, false);  // first-touch page faults and buffer growth
   rc |= Run("acc+gyro 100Hz regular", o, chunks);
   ImuSimOptions j = o;
   j.jitter = true;
