@@ -1,5 +1,9 @@
 #include "tests/db/db_env.h"
 
+#include <unistd.h>
+
+#include <cstdlib>
+
 #include "storage/db/migrate.h"
 
 namespace ambulo::storage::db::testing {
@@ -13,42 +17,62 @@ DbEnvironment* g_env = nullptr;
   return ::testing::AddGlobalTestEnvironment(g_env);
 }();
 
-constexpr const char* kTemplate = "ambulo_template";
-
 }  // namespace
 
 DbEnvironment* DbEnvironment::Get() { return g_env; }
 
 void DbEnvironment::SetUp() {
-  pg_ = std::make_unique<ThrowawayPostgres>();
-  if (!pg_->ok()) return;
-  motion::Status s = pg_->cluster().EnsureDatabase(kTemplate);
-  if (s.ok()) s = Migrate(pg_->ConnInfo(kTemplate));
-  if (!s.ok()) setup_error_ = "template database: " + s.ToString();
+  const char* shared_dir = std::getenv("AMBULO_TEST_PG_DIR");
+  if (shared_dir != nullptr && *shared_dir != '\0') {
+    shared_ = std::make_unique<PgCluster>(
+        PgClusterOptions{.root = shared_dir, .port = 0, .durable = false});
+    if (!shared_->IsRunning()) {
+      error_ = std::string("shared test cluster in ") + shared_dir +
+               " is not running (the ctest fixture db_pg_start failed?)";
+      return;
+    }
+    motion::Status s = shared_->Start();  // reads the port of the running server
+    if (!s.ok()) error_ = s.ToString();
+    cluster_ = shared_.get();
+    return;
+  }
+  own_ = std::make_unique<ThrowawayPostgres>();
+  if (!own_->ok()) {
+    error_ = own_->status().ToString();
+    return;
+  }
+  cluster_ = &own_->cluster();
+  motion::Status s = cluster_->EnsureDatabase(kTemplateDatabase);
+  if (s.ok()) s = Migrate(cluster_->ConnInfo(kTemplateDatabase));
+  if (!s.ok()) error_ = "template database: " + s.ToString();
 }
 
-void DbEnvironment::TearDown() { pg_.reset(); }
+void DbEnvironment::TearDown() {
+  own_.reset();
+  shared_.reset();
+  cluster_ = nullptr;
+}
 
 std::string DbEnvironment::error() const {
-  if (!pg_) return "environment not set up";
-  if (!pg_->ok()) return pg_->status().ToString();
-  return setup_error_;
+  if (cluster_ == nullptr && error_.empty()) return "environment not set up";
+  return error_;
 }
 
 std::string DbEnvironment::NewDatabase(const std::string& template_db) {
-  const std::string name = "t" + std::to_string(++counter_);
-  auto admin = Connection::Open(pg_->ConnInfo("postgres"));
+  const std::string name = "t" + std::to_string(::getpid()) + "_" + std::to_string(++counter_);
+  auto admin = Connection::Open(cluster_->ConnInfo("postgres"));
   if (!admin.ok()) return "";
   // Identifiers cannot be parameters; both names are generated here, not user input.
   if (!(*admin)
            ->Exec("CREATE DATABASE " + name + " TEMPLATE " + template_db + " STRATEGY FILE_COPY")
-           .ok())
+           .ok()) {
     return "";
-  return pg_->ConnInfo(name);
+  }
+  return cluster_->ConnInfo(name);
 }
 
 std::string DbEnvironment::EmptyDatabase() { return NewDatabase("template0"); }
-std::string DbEnvironment::MigratedDatabase() { return NewDatabase(kTemplate); }
+std::string DbEnvironment::MigratedDatabase() { return NewDatabase(kTemplateDatabase); }
 
 std::unique_ptr<Connection> MustConnect(const std::string& conninfo) {
   auto conn = Connection::Open(conninfo);
@@ -58,7 +82,7 @@ std::unique_ptr<Connection> MustConnect(const std::string& conninfo) {
 
 void DbTest::SetUp() {
   DbEnvironment* env = DbEnvironment::Get();
-  ASSERT_TRUE(env->ok() && env->error().empty()) << "throwaway PostgreSQL: " << env->error();
+  ASSERT_TRUE(env->ok()) << "test PostgreSQL: " << env->error();
   conninfo_ = env->MigratedDatabase();
   ASSERT_FALSE(conninfo_.empty());
   conn_ = MustConnect(conninfo_);

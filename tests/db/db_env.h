@@ -1,5 +1,10 @@
-// One throwaway PostgreSQL cluster per test binary (a gtest Environment), plus fresh databases
-// per test: an empty one (for migration tests) or a copy of a migrated template (fast).
+// The PostgreSQL cluster of a test process (a gtest Environment), plus fresh databases per test:
+// an empty one (for migration tests) or a copy of the migrated template (fast).
+//
+// Under ctest, one cluster serves all test processes: the fixture tests db_pg_start/db_pg_stop
+// (db_test_cluster) start it and set AMBULO_TEST_PG_DIR, so each test process only creates its
+// own databases (named after its pid). Run directly, the binary starts its own
+// ThrowawayPostgres.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -18,18 +23,20 @@ class DbEnvironment : public ::testing::Environment {
   void TearDown() override;
   static DbEnvironment* Get();
 
-  bool ok() const { return pg_ && pg_->ok(); }
+  bool ok() const { return cluster_ != nullptr && error_.empty(); }
   std::string error() const;
   // A new, empty database (not migrated); returns its conninfo.
   std::string EmptyDatabase();
   // A new database copied from the migrated template; returns its conninfo.
   std::string MigratedDatabase();
-  std::string ConnInfo(const std::string& database) const { return pg_->ConnInfo(database); }
+  std::string ConnInfo(const std::string& database) const { return cluster_->ConnInfo(database); }
 
  private:
   std::string NewDatabase(const std::string& template_db);
-  std::unique_ptr<ThrowawayPostgres> pg_;
-  std::string setup_error_;
+  std::unique_ptr<ThrowawayPostgres> own_;  // when running alone
+  std::unique_ptr<PgCluster> shared_;       // when AMBULO_TEST_PG_DIR names a running cluster
+  PgCluster* cluster_ = nullptr;
+  std::string error_;
   int counter_ = 0;
 };
 
@@ -40,6 +47,9 @@ class DbTest : public ::testing::Test {
   std::string conninfo_;
   std::unique_ptr<Connection> conn_;
 };
+
+// Name of the migrated template database in every test cluster.
+inline constexpr const char* kTemplateDatabase = "ambulo_template";
 
 // Opens a connection or fails the test.
 std::unique_ptr<Connection> MustConnect(const std::string& conninfo);

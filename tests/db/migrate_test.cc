@@ -23,7 +23,7 @@ class MigrateTest : public ::testing::Test {
  protected:
   void SetUp() override {
     DbEnvironment* env = DbEnvironment::Get();
-    ASSERT_TRUE(env->ok() && env->error().empty()) << env->error();
+    ASSERT_TRUE(env->ok()) << env->error();
     conninfo_ = env->EmptyDatabase();
     ASSERT_FALSE(conninfo_.empty());
   }
