@@ -380,10 +380,35 @@ Status WriteImportedSession(const ImportedSession& s, const fs::path& dir) {
 StatusOr<ImportedSession> ReadContextSession(const fs::path& dir) {
   ImportedSession s;
   AMBULO_ASSIGN_OR_RETURN(std::string meta_text, ReadPlain(dir / "session.json"));
-  auto meta = storage::format::ParseSessionJson(meta_text);
-  if (!meta.ok()) return Status(meta.status().code(), (dir / "session.json").string() + ": " + meta.status().message());
-  s.session.meta = std::move(meta).value();
   nlohmann::json j = nlohmann::json::parse(meta_text, nullptr, false);
+  auto meta = storage::format::ParseSessionJson(meta_text);
+  if (meta.ok()) {
+    s.session.meta = std::move(meta).value();
+  } else if (j.is_object() && j.contains("sensors") && j["sensors"].is_array() &&
+             j["sensors"].empty()) {
+    // A context-only session (no IMU): ParseSessionJson insists on a sensor, so read the fields
+    // context needs here. See the report: the format should allow zero IMUs for such sessions.
+    auto field = [&](const char* key) -> std::string {
+      return j.contains(key) && j[key].is_string() ? j[key].get<std::string>() : std::string();
+    };
+    s.session.meta.format = field("format");
+    s.session.meta.session_id = field("session_id");
+    s.session.meta.patient_id = field("patient_id");
+    s.session.meta.device_id = field("device_id");
+    s.session.meta.start_time = field("start_time");
+    s.session.meta.timezone = field("timezone").empty() ? "UTC" : field("timezone");
+    if (s.session.meta.format != motion::kSessionFormatV1 || s.session.meta.patient_id.empty()) {
+      return InvalidArgument((dir / "session.json").string() +
+                             ": not an ambulo-session/1 file with a patient_id");
+    }
+    auto t = storage::format::ParseRfc3339(s.session.meta.start_time);
+    if (!t.ok()) {
+      return InvalidArgument((dir / "session.json").string() + ": start_time: " + t.status().message());
+    }
+    s.session.meta.start_time_unix_us = *t;
+  } else {
+    return Status(meta.status().code(), (dir / "session.json").string() + ": " + meta.status().message());
+  }
   s.synthetic_clock = j.is_object() && j.value("synthetic_clock", false);
   auto prefix = [&](const Status& st, const char* file) {
     return Status(st.code(), (dir / file).string() + ": " + st.message());
