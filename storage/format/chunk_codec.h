@@ -5,6 +5,9 @@
 // the IEEE bit patterns, byte shuffling) followed by zstd. Decoding returns bit-identical float32
 // values and float64 timestamps. Other streams are stored as their serialized protobuf under zstd.
 // The first byte of an encoded chunk is a codec version, so old chunks stay readable.
+// Thread-safe: each thread keeps its own zstd contexts and scratch buffers. DecodeChunk accepts
+// arbitrary bytes (DATA_LOSS for anything it did not write); EncodeChunk fails only for payloads
+// over the 256 MiB decoded-size cap (RESOURCE_EXHAUSTED).
 #pragma once
 
 #include <string>

@@ -13,6 +13,8 @@
 #include <vector>
 
 #include "storage/format/chunk_codec.h"
+#include "storage/format/proto_convert.h"
+#include "storage/format/session_dir.h"
 #include "tests/format/imu_testdata.h"
 
 namespace {
@@ -135,5 +137,19 @@ int main(int argc, char** argv) {
   ImuSimOptions q = m;
   q.has_quat = true;
   rc |= Run("acc+gyro+mag+quat", q, chunks);
+  // CSV reader and writer on the same kind of data, for scale.
+  ImuSimOptions c = o;
+  c.frames = 200000;
+  auto imu = ambulo::storage::format::FromProto(RealisticImuBlock(c), "right_wrist", 100.0);
+  if (!imu.ok()) return 1;
+  double t0 = Clock::now();
+  const std::string text = ambulo::storage::format::ImuCsvText(*imu);
+  double t1 = Clock::now();
+  auto back = ambulo::storage::format::ParseImuCsv(text, "imu/right_wrist.csv");
+  double t2 = Clock::now();
+  if (!back.ok() || back->t != imu->t || back->data != imu->data) return 1;
+  std::printf("imu csv (6 ch, %zu frames, %.1f B/frame): write %.2f M frames/s, parse %.2f M frames/s\n",
+              c.frames, static_cast<double>(text.size()) / static_cast<double>(c.frames),
+              static_cast<double>(c.frames) / (t1 - t0) / 1e6, static_cast<double>(c.frames) / (t2 - t1) / 1e6);
   return rc;
 }
