@@ -180,6 +180,7 @@ struct CalibArgs {
   std::string dir, trials;
   int rotations = 5;
   double jitter_m = 0.004, jitter_deg = 2.0, camera_rate = 30.0, window_s = 0.0, min_deg = 10, max_deg = 90;
+  double holt_alpha = 0.35, holt_beta = 0.53;
   std::uint64_t seed = 1;
 };
 
@@ -271,6 +272,8 @@ void RunCalibrationBroad(const CalibArgs& a) {
           if (s.t >= w0 && s.t < w1) session.skeleton.push_back(s);
         motion::calibration::CalibrationParams p;
         p.wrist_rules = false;
+        p.smoothing.holt_alpha = a.holt_alpha;
+        p.smoothing.holt_beta = a.holt_beta;
         auto rw = motion::calibration::Calibrate(session, "imu", "ElbowRight", p);
         if (rw.ok()) offsets.push_back(rw->time_offset_s);
         Record(tw, rw, truth);
@@ -295,6 +298,7 @@ struct MocapArgs {
   double jitter_m = 0.004, jitter_deg = 2.0, camera_rate = 30.0, rate = 100.0, along = 0.9;
   std::string noise = "mems";
   int random_cases = 3;
+  double holt_alpha = 0.35, holt_beta = 0.53;
   std::uint64_t seed = 1;
 };
 
@@ -345,6 +349,8 @@ void RunCalibrationMocap(const MocapArgs& a) {
       const Eigen::Quaterniond truth = motion::mocap::CalibrationBetween(nominal, placement);
       motion::calibration::CalibrationParams p;
       p.mount = nominal.rotation;
+      p.smoothing.holt_alpha = a.holt_alpha;
+      p.smoothing.holt_beta = a.holt_beta;
       auto rw = motion::calibration::Calibrate(*session, "rradius", "WristRight", p);
       p.estimator = motion::calibration::Estimator::kThesis;
       auto rt = motion::calibration::Calibrate(*session, "rradius", "WristRight", p);
@@ -389,6 +395,8 @@ void RegisterEvalCommands(CLI::App* eval) {
     c->add_option("--window-s", a->window_s, "calibrate separate windows of this length (0 = whole trial)")->capture_default_str();
     c->add_option("--min-deg", a->min_deg, "smallest rotation angle")->capture_default_str();
     c->add_option("--max-deg", a->max_deg, "largest rotation angle")->capture_default_str();
+    c->add_option("--holt-alpha", a->holt_alpha, "Holt level gain")->capture_default_str();
+    c->add_option("--holt-beta", a->holt_beta, "Holt trend gain")->capture_default_str();
     c->add_option("--seed", a->seed)->capture_default_str();
     c->callback([a] { RunCalibrationBroad(*a); });
   }
@@ -404,6 +412,8 @@ void RegisterEvalCommands(CLI::App* eval) {
     c->add_option("--along", a->along, "sensor position along the forearm (0 elbow, 1 wrist)")->capture_default_str();
     c->add_option("--noise", a->noise, "IMU noise model")->capture_default_str();
     c->add_option("--random-cases", a->random_cases)->capture_default_str();
+    c->add_option("--holt-alpha", a->holt_alpha, "Holt level gain")->capture_default_str();
+    c->add_option("--holt-beta", a->holt_beta, "Holt trend gain")->capture_default_str();
     c->add_option("--seed", a->seed)->capture_default_str();
     c->callback([a] { RunCalibrationMocap(*a); });
   }
