@@ -1,1 +1,20 @@
-# populated by later commits
+# The gateway: ingest (gRPC + HTTP), auth, limits, admin. All logic in ambulo_gateway_lib;
+# ambulo-gateway only parses flags and wires.
+add_library(ambulo_gateway_lib
+  validation.cc
+  rate_limiter.cc
+  gateway_metrics.cc
+  ingest.cc
+  grpc_services.cc
+  http_api.cc
+  gateway.cc
+)
+target_include_directories(ambulo_gateway_lib PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(ambulo_gateway_lib
+  PUBLIC ambulo_runtime ambulo_db ambulo_format ambulo_proto ambulo_motion
+  PRIVATE PkgConfig::HTTPLIB OpenSSL::Crypto Threads::Threads)
+ambulo_target_warnings(ambulo_gateway_lib)
+
+add_executable(ambulo-gateway main.cc)
+target_link_libraries(ambulo-gateway PRIVATE ambulo_gateway_lib CLI11::CLI11)
+ambulo_target_warnings(ambulo-gateway)
