@@ -1,5 +1,9 @@
 // ASF/AMC parsing, forward kinematics and the virtual IMU (motion/mocap).
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <numbers>
 #include <string>
 
@@ -251,6 +255,27 @@ TEST(VirtualImu, ResamplesAndAddsDeterministicNoise) {
   EXPECT_FALSE(ParseNoiseModel("acc=-1").ok());
   EXPECT_FALSE(ParseNoiseModel("loud").ok());
   EXPECT_EQ(ParseNoiseModel("acc=0.1,seed=9")->seed, 9u);
+}
+
+// Real data: the CMU subject-02 skeleton (plain-text ASF, CRLF) from AMBULO_DATA.
+TEST(AsfAmc, ParsesTheCmuSubject02Skeleton) {
+  const char* env = std::getenv("AMBULO_DATA");
+  const std::filesystem::path root =
+      env ? std::filesystem::path(env)
+          : std::filesystem::path(__FILE__).parent_path() / "../../../../shared/data";
+  const auto file = root / "cmu-mocap/subjects/02/02.asf";
+  if (!std::filesystem::exists(file)) GTEST_SKIP() << "CMU mocap data not found at " << file << " (set AMBULO_DATA)";
+  std::ifstream in(file, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  auto sk = ParseAsf(ss.str());
+  ASSERT_TRUE(sk.ok()) << sk.status().ToString();
+  EXPECT_EQ(sk->bones.size(), 30u);
+  const int r = sk->FindBone("rradius");
+  ASSERT_GE(r, 0);
+  EXPECT_GT(sk->bones[static_cast<std::size_t>(r)].length_m, 0.15);  // a forearm, in metres
+  EXPECT_LT(sk->bones[static_cast<std::size_t>(r)].length_m, 0.40);
+  EXPECT_EQ(sk->bones[static_cast<std::size_t>(r)].dofs.size(), 1u);  // rradius: rx only
 }
 
 }  // namespace
