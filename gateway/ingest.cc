@@ -418,7 +418,7 @@ StatusOr<StoreOutcome> Ingest::StorePrepared(const Principal& principal,
         tentative.emplace(StreamKey(s.stream, s.sensor_id), seq);
       }
     }
-    rows.push_back(p->row);
+    rows.push_back(std::move(p->row));  // the batch is ours; seq stays readable
     accepted.push_back(p.get());
   }
   auto undo = [&] {
@@ -443,19 +443,20 @@ StatusOr<StoreOutcome> Ingest::StorePrepared(const Principal& principal,
     std::string conflict;
     for (std::size_t i = 0; i < rows.size(); ++i) {
       const auto& p = *accepted[i];
-      const auto key = std::make_pair(StreamKey(p.summary.stream, p.summary.sensor_id), p.row.seq);
+      const std::uint64_t seq = rows[i].seq;
+      const auto key = std::make_pair(StreamKey(p.summary.stream, p.summary.sensor_id), seq);
       switch (stored->outcomes[i]) {
         case db::ChunkOutcome::kStored:
-          out.acknowledged.push_back(p.row.seq);
+          out.acknowledged.push_back(seq);
           break;
         case db::ChunkOutcome::kDuplicate:
-          out.duplicates.push_back(p.row.seq);
+          out.duplicates.push_back(seq);
           if (tentative.count(key) != 0) session->ranges_loaded = false;
           break;
         case db::ChunkOutcome::kConflict:
           if (tentative.count(key) != 0) session->ranges[key.first].erase(key.second);
           if (conflict.empty()) {
-            conflict = "chunk " + std::to_string(p.row.seq) + ": " + std::string(kConflictMarker) +
+            conflict = "chunk " + std::to_string(seq) + ": " + std::string(kConflictMarker) +
                        " (a chunk's content may not change; use a new session id)";
           }
           break;
