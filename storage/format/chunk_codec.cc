@@ -94,6 +94,13 @@ enum ChannelMode : std::uint8_t { kChanQuantized = 1, kChanXor = 2 };
 
 Status Corrupt(const std::string& why) { return motion::DataLoss("chunk: " + why); }
 
+// Round to nearest (ties to even, as nearbyint in the default mode) for |r| < 2^51, without a
+// libm call so that hot loops vectorize.
+inline double RoundNear(double r) {
+  constexpr double kMagic = 0x1.8p52;
+  return (r + kMagic) - kMagic;
+}
+
 std::uint32_t ZigZag32(std::int32_t v) {
   return (static_cast<std::uint32_t>(v) << 1) ^ static_cast<std::uint32_t>(v >> 31);
 }
@@ -349,11 +356,14 @@ void EncodeTime(const double* t, std::size_t n, Scratch& s, Sink& out) {
   s.k64.resize(n);
   for (int d = 0; d < 10 && std::isfinite(t0) && std::isfinite(last); ++d) {
     const double scale = kPow10[d];
-    if (std::abs(t0) * scale > 0x1p52 || std::abs(last) * scale > 0x1p52) break;
+    if (std::abs(t0) * scale > 0x1p50 || std::abs(last) * scale > 0x1p50) break;
     bool ok = true;
     for (std::size_t i = 0; i < n && ok; ++i) {
-      const double k = std::nearbyint(t[i] * scale);
-      ok = std::abs(k) <= 0x1p52 && SameBits(k / scale, t[i]);
+      const double r = t[i] * scale;
+      ok = std::abs(r) <= 0x1p50;  // also false for NaN
+      if (!ok) break;
+      const double k = RoundNear(r);
+      ok = SameBits(k / scale, t[i]);
       s.k64[i] = static_cast<std::uint64_t>(static_cast<std::int64_t>(k));
     }
     if (!ok) continue;
@@ -556,7 +566,7 @@ bool Integers(const float* x, std::size_t n, double s, double max_abs, double sp
   std::int32_t kbig = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const double r = static_cast<double>(x[i]) * inv;
-    const double q = std::nearbyint(r);
+    const double q = RoundNear(r);
     worst = std::max(worst, std::abs(r - q));
     k[i] = static_cast<std::int32_t>(q);
     if (std::abs(k[i]) > kbig) {
