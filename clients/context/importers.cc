@@ -230,8 +230,8 @@ StatusOr<std::vector<ImportedSession>> ImportUjiIndoorLoc(const fs::path& dir,
       if (t <= prev) t = prev + 0.001;
       prev = t;
       for (auto [j, rssi] : r.waps) {
-        char bssid[32];
-        std::snprintf(bssid, sizeof bssid, "wap%03d", j + 1);
+        char bssid[18];  // WAPnnn as a locally administered MAC: 02:00:00:00:0n:nn
+        std::snprintf(bssid, sizeof bssid, "02:00:00:00:%02x:%02x", (j + 1) >> 8, (j + 1) & 0xff);
         s.session.wifi.push_back({t, bssid, rssi});
       }
       std::string ctx = target == "building" ? "b" + std::to_string(r.building)

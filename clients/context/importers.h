@@ -33,7 +33,7 @@ motion::StatusOr<std::vector<ImportedSession>> ImportUciWifi(const std::filesyst
 
 // UJIIndoorLoc validation split: one session per PHONEID (patient_id "phone<ID>"), one scan per
 // row at its TIMESTAMP (rows with equal timestamps are spaced 1 ms apart so that every row stays
-// its own scan), +100 (not detected) dropped. `target`: "building" (b0 … b2), "floor" (f0 … f4)
+// its own scan), +100 (not detected) dropped, WAPnnn written as BSSID 02:00:00:00:0n:nn. `target`: "building" (b0 … b2), "floor" (f0 … f4)
 // or "building_floor" (b0_f1 …).
 motion::StatusOr<std::vector<ImportedSession>> ImportUjiIndoorLoc(const std::filesystem::path& dir,
                                                                   std::string_view target);

@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <string>
 
+#include <unistd.h>
+
 #include "clients/context/dataset.h"
 #include "clients/context/evaluate.h"
 #include "clients/context/importers.h"
@@ -56,6 +58,14 @@ TEST(ContextRealData, UjiIndoorLocBuildingFromWifiAcrossPhones) {
   auto sessions = ImportUjiIndoorLoc(dir, "building");
   ASSERT_TRUE(sessions.ok()) << sessions.status().ToString();
   EXPECT_EQ(sessions->size(), 11u);  // one per phone
+  // The sessions survive the session-directory round trip (BSSIDs in MAC form, ordered t).
+  const fs::path tmp = fs::temp_directory_path() / ("ambulo-uji-" + std::to_string(::getpid()));
+  ASSERT_TRUE(WriteImportedSession((*sessions)[0], tmp).ok());
+  auto back = ReadContextSession(tmp);
+  fs::remove_all(tmp);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->session.wifi.size(), (*sessions)[0].session.wifi.size());
+  EXPECT_EQ(back->session.labels.size(), (*sessions)[0].session.labels.size());
   auto wd = BuildWindows(*sessions, {});
   ASSERT_TRUE(wd.ok()) << wd.status().ToString();
   EXPECT_EQ(wd->data.windows.size(), 1111u);
