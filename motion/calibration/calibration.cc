@@ -75,6 +75,31 @@ class ImuWindows {
     return true;
   }
 
+  // As At() for the accelerometer, but every sample is first rotated by rot(t_sample).
+  template <typename Rot>
+  bool RotatedAt(double c, double h, const Rot& rot, Eigen::Vector3d* acc) const {
+    const std::size_t n = t_.size();
+    if (n < 2 || c < t_.front() - 0.5 * h || c > t_.back() + 0.5 * h) return false;
+    const auto lo = static_cast<std::size_t>(std::upper_bound(t_.begin(), t_.end(), c - h) - t_.begin());
+    const auto hi = static_cast<std::size_t>(std::lower_bound(t_.begin(), t_.end(), c + h) - t_.begin());
+    Eigen::Vector3d sa = Eigen::Vector3d::Zero();
+    double sw = 0;
+    for (std::size_t i = lo; i < hi; ++i) {
+      const double w = 1.0 - std::abs(t_[i] - c) / h;
+      if (w <= 0) continue;
+      sa += w * (rot(t_[i]) * Eigen::Vector3d(acc_[i + 1] - acc_[i]));
+      sw += w;
+    }
+    if (sw > 0) {
+      *acc = sa / sw;
+      return true;
+    }
+    Eigen::Vector3d a, g;
+    if (!At(c, h, &a, &g)) return false;
+    *acc = rot(c) * a;
+    return true;
+  }
+
  private:
   std::vector<double> t_;
   std::vector<Eigen::Vector3d> acc_, gyro_;  // prefix sums, size n + 1
@@ -95,6 +120,7 @@ struct Run {
   std::vector<Eigen::Vector3d> r;      // virtual specific force, correct sensor frame
   std::vector<double> cam_rate;        // |ω| of the joint, rad/s
   std::vector<char> good;              // usable and past warm-up
+  std::vector<Eigen::Quaterniond> sensor_to_cam;  // smoothed joint orientation ⊗ mount
 };
 
 double Pearson(const std::vector<double>& a, const std::vector<double>& b) {
@@ -159,6 +185,51 @@ StatusOr<Measured> MeasureAt(const std::vector<Run>& runs, const ImuWindows& imu
     out.m.push_back(std::move(ms));
     out.imu_rate.push_back(std::move(rate));
     out.covered.push_back(std::move(cov));
+  }
+  return out;
+}
+
+// The accelerometer filtered in the camera frame: every IMU sample is rotated into the correct
+// sensor frame by the current estimate q and into the camera frame by the joint orientation at
+// its time, averaged and smoothed there exactly like the camera signal, and rotated back into
+// the correct sensor frame at the frame time. With q right, this is the same operation the
+// camera side went through, so the smoother and the rotation no longer have to commute.
+StatusOr<std::vector<std::vector<Eigen::Vector3d>>> MeasureInCameraFrame(
+    const std::vector<Run>& runs, const ImuWindows& imu, double offset, double half_window,
+    const signal::SmoothingParams& sp, const Eigen::Quaterniond& q) {
+  std::vector<std::vector<Eigen::Vector3d>> out;
+  for (const Run& run : runs) {
+    const std::size_t n = run.t.size();
+    std::vector<Eigen::Vector3d> a(n, Eigen::Vector3d::Zero());
+    std::vector<char> cov(n, 0);
+    auto rot = [&](double t_imu) {
+      const double tc = t_imu - offset;
+      const auto j = static_cast<std::size_t>(std::upper_bound(run.t.begin(), run.t.end(), tc) - run.t.begin());
+      if (j == 0) return Eigen::Quaterniond(run.sensor_to_cam.front() * q);
+      if (j >= n) return Eigen::Quaterniond(run.sensor_to_cam.back() * q);
+      const double u = (tc - run.t[j - 1]) / (run.t[j] - run.t[j - 1]);
+      return Eigen::Quaterniond(run.sensor_to_cam[j - 1].slerp(u, run.sensor_to_cam[j]) * q);
+    };
+    for (std::size_t i = 0; i < n; ++i) cov[i] = imu.RotatedAt(run.t[i] + offset, half_window, rot, &a[i]) ? 1 : 0;
+    std::ptrdiff_t last = -1;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (cov[i]) {
+        if (last < 0)
+          for (std::size_t j = 0; j < i; ++j) a[j] = a[i];
+        last = static_cast<std::ptrdiff_t>(i);
+      } else if (last >= 0) {
+        a[i] = a[static_cast<std::size_t>(last)];
+      }
+    }
+    std::vector<Eigen::Vector3d> m(n, Eigen::Vector3d::Zero());
+    std::vector<double> c(n);
+    for (int k = 0; k < 3; ++k) {
+      for (std::size_t i = 0; i < n; ++i) c[i] = a[i][k];
+      AMBULO_ASSIGN_OR_RETURN(std::vector<double> sm, signal::Smooth(run.t, c, sp));
+      for (std::size_t i = 0; i < n; ++i) m[i][k] = sm[i];
+    }
+    for (std::size_t i = 0; i < n; ++i) m[i] = run.sensor_to_cam[i].conjugate() * m[i];
+    out.push_back(std::move(m));
   }
   return out;
 }
@@ -485,8 +556,10 @@ StatusOr<CalibrationResult> Calibrate(const Session& session, std::string_view s
     run.r.resize(n);
     run.cam_rate.resize(n);
     run.good.resize(n);
+    run.sensor_to_cam.resize(n);
     for (std::size_t k = 0; k < n; ++k) {
       const Eigen::Quaterniond sensor_to_cam = qs[k] * params.mount;
+      run.sensor_to_cam[k] = sensor_to_cam;
       run.r[k] = sensor_to_cam.conjugate() * (acc[k] + g_up);
       run.cam_rate[k] = w[k].norm();
       run.good[k] = frames[i0 + k].usable && k >= static_cast<std::size_t>(params.warmup_frames) ? 1 : 0;
@@ -555,6 +628,24 @@ StatusOr<CalibrationResult> Calibrate(const Session& session, std::string_view s
     return est.status();
   }
   CalibrationResult out = *est;
+  for (int pass = 0; pass < params.refine_passes && params.estimator == Estimator::kWahba; ++pass) {
+    AMBULO_ASSIGN_OR_RETURN(auto mc, MeasureInCameraFrame(runs, windows, offset, half, params.smoothing, out.q));
+    std::vector<Eigen::Vector3d> r2, m2;
+    for (std::size_t k = 0; k < runs.size(); ++k) {
+      for (std::size_t i = 0; i < runs[k].t.size(); ++i) {
+        if (!runs[k].good[i] || !meas.covered[k][i]) continue;
+        if (runs[k].r[i].norm() >= params.max_acc_mps2 || mc[k][i].norm() >= params.max_acc_mps2) continue;
+        r2.push_back(runs[k].r[i]);
+        m2.push_back(mc[k][i]);
+      }
+    }
+    auto refined = EstimateFromPairs(r2, m2, buffer_frames, params);
+    if (!refined.ok()) break;
+    const Eigen::Quaterniond q = (refined->q * out.q).normalized();
+    out = *refined;
+    out.q = q.w() < 0 ? Eigen::Quaterniond(-q.coeffs()) : q;
+    out.angle_deg = signal::RotationAngle(out.q) * kRadToDeg;
+  }
   out.time_offset_s = res.time_offset_s;
   out.offset_score = res.offset_score;
   out.camera_frames = res.camera_frames;

@@ -64,6 +64,9 @@ struct CalibrationParams {
   // directions u of a buffer (0 = one direction only, 0.5 = a full plane). Wahba refuses buffers
   // below it.
   double min_excitation = 0.01;
+  // wahba: re-filter the accelerometer in the camera frame with the current estimate and solve
+  // again (see calibration.cc, MeasureInCameraFrame); 0 disables.
+  int refine_passes = 1;
   int max_buffers = 0;  // wahba: 0 = every full buffer; thesis always uses the first one
   double poor_fit_residual_deg = 30.0;  // residual above which the verdict is "poor_fit"
   double gravity_mps2 = kStandardGravity;
