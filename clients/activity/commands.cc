@@ -300,7 +300,11 @@ void RegisterActivityCommands(CLI::App& app) {
     cmd->add_option("--structure", *structure, "JSON file with candidate structures");
     cmd->add_option("--seed", *seed, "training seed");
     cmd->add_option("--th-err", *th_err, "largest node error a structure may have");
-    cmd->callback([args, out, structure, seed, th_err] {
+    auto rules = std::make_shared<std::string>();
+    auto svm_all_only = std::make_shared<bool>(false);
+    cmd->add_option("--rules", *rules, "allowed node rules (gnb,kde_nb,svm_linear,svm_rbf)");
+    cmd->add_flag("--svm-greedy", *svm_all_only, "also try node SVMs on the greedy feature subset");
+    cmd->callback([args, out, structure, seed, th_err, rules, svm_all_only] {
       const std::vector<motion::Session> sessions = args->Load();
       ma::TrainConfig config;
       config.feature_set = args->Spec();
@@ -308,6 +312,15 @@ void RegisterActivityCommands(CLI::App& app) {
       config.sensors = args->Sensors(sessions);
       config.tree.seed = *seed;
       config.tree.th_err = *th_err;
+      config.tree.svm_try_greedy_features = *svm_all_only;
+      if (!rules->empty()) {
+        config.tree.rules.clear();
+        for (const std::string& r : SplitList(*rules)) {
+          std::optional<ma::RuleType> t = ma::ParseRuleType(r);
+          if (!t) Fail(motion::InvalidArgument("unknown rule '" + r + "'"));
+          config.tree.rules.push_back(*t);
+        }
+      }
       if (!structure->empty()) {
         config.structures = OrFail(ParseStructuresJson(OrFail(ReadFile(*structure))));
       }
@@ -368,9 +381,12 @@ void RegisterActivityCommands(CLI::App& app) {
     auto rules = std::make_shared<std::string>();
     auto th_err = std::make_shared<double>(0.25);
     auto max_features = std::make_shared<int>(30);
-    auto tie = std::make_shared<double>(0.01);
-    auto cv_cell = std::make_shared<int>(20);
+    auto tie = std::make_shared<double>(0.0);
+    auto svm_all_only = std::make_shared<bool>(false);
+    auto cv_cell = std::make_shared<int>(10);
     auto test_subjects = std::make_shared<std::string>();
+    auto no_recenter = std::make_shared<bool>(false);
+    auto prior_rows = std::make_shared<double>(5.0);
     auto svm_fit = std::make_shared<int>(25);
     args->Add(cmd, false);
     cmd->add_option("--protocol", *protocol, "loso");
@@ -384,6 +400,9 @@ void RegisterActivityCommands(CLI::App& app) {
     cmd->add_option("--max-features", *max_features, "bound of the greedy feature selection");
     cmd->add_option("--tie-tolerance", *tie, "node candidates this close count as tied");
     cmd->add_option("--cv-per-cell", *cv_cell, "rows per (subject, class) for node selection");
+    cmd->add_flag("--svm-greedy", *svm_all_only, "also try node SVMs on the greedy feature subset");
+    cmd->add_flag("--no-recenter", *no_recenter, "personalization: keep the SVM input centre");
+    cmd->add_option("--prior-rows", *prior_rows, "personalization: NB prior weight in rows");
     cmd->add_option("--test-subjects", *test_subjects, "only these LOSO folds (development)");
     cmd->add_option("--svm-fit-per-cell", *svm_fit, "SVM training rows per (subject, class)");
     cmd->callback([=] {
@@ -436,6 +455,9 @@ void RegisterActivityCommands(CLI::App& app) {
         options.tree.max_features = *max_features;
         options.tree.svm_fit_per_cell = *svm_fit;
         options.tree.tie_tolerance = *tie;
+        options.personalize.recenter_svm = !*no_recenter;
+        options.tree.svm_try_greedy_features = *svm_all_only;
+        options.personalize.prior_rows = *prior_rows;
         options.tree.cv_per_cell = *cv_cell;
         options.test_subjects = SplitList(*test_subjects);
         if (!rules->empty()) {

@@ -320,8 +320,8 @@ Status TrainNode(const Dataset& data, const NodeData& nd, const TreeTrainOptions
         specs.push_back({t, greedy, 0, 0});
         if (options.nb_try_all_features) specs.push_back({t, all, 0, 0});
       } else {
-        add_svms(greedy, t);
-        if (options.svm_try_all_features) add_svms(all, t);
+        if (options.svm_try_greedy_features) add_svms(greedy, t);
+        if (options.svm_try_all_features || !options.svm_try_greedy_features) add_svms(all, t);
       }
     }
   }
@@ -358,8 +358,19 @@ Status TrainNode(const Dataset& data, const NodeData& nd, const TreeTrainOptions
   }
   const RuleSpec& chosen = specs[best_i];
   const bool is_svm = chosen.type == RuleType::kSvmLinear || chosen.type == RuleType::kSvmRbf;
+  // Nodes with few classes can afford more rows per (subject, class) for the same cost.
+  int fit_per_cell = options.svm_fit_per_cell;
+  if (is_svm) {
+    std::vector<int> node_classes;
+    for (int r : nd.rows) node_classes.push_back(data.y[static_cast<std::size_t>(r)]);
+    std::sort(node_classes.begin(), node_classes.end());
+    node_classes.erase(std::unique(node_classes.begin(), node_classes.end()), node_classes.end());
+    const int cells = static_cast<int>(node_classes.size()) *
+                      static_cast<int>(GroupsOf(data, nd.rows).size());
+    fit_per_cell = std::max(fit_per_cell, options.svm_fit_budget / std::max(1, cells));
+  }
   const NodeData fit =
-      is_svm ? Restrict(nd, SubsampleRows(data, nd.rows, options.svm_fit_per_cell)) : nd;
+      is_svm ? Restrict(nd, SubsampleRows(data, nd.rows, fit_per_cell)) : nd;
   AMBULO_ASSIGN_OR_RETURN(node.rule, FitRule(data.x, fit, chosen));
   node.cv_error = best;
   if (report) {
@@ -722,7 +733,16 @@ int TreeClassifier::Classify(const float* row, std::span<double> posterior) {
       }
     }
   }
-  return static_cast<int>(std::max_element(posterior.begin(), posterior.end()) - posterior.begin());
+  // The decision follows the most probable branch at every node (the tree's descent), so that
+  // leaves deep in the tree are not penalised by the product of uncalibrated node posteriors.
+  std::size_t node = 0;
+  for (;;) {
+    const std::vector<double>& p = node_posterior_[node];
+    const std::size_t c = static_cast<std::size_t>(std::max_element(p.begin(), p.end()) - p.begin());
+    const TreeNode& n = tree_->nodes[node];
+    if (n.child_node[c] < 0) return n.child_class[c];
+    node = static_cast<std::size_t>(n.child_node[c]);
+  }
 }
 
 namespace {
@@ -783,7 +803,37 @@ void PersonalizeKnb(KernelNb& m, const Dataset& data, const NodeData& nd, double
   }
 }
 
-void PersonalizeSvm(SvmModel& m, const Dataset& data, const NodeData& nd) {
+// Re-centres the standardization on the subject: the class-balanced mean of the subject's node
+// rows replaces the population centre (which was the mean of balanced training rows), removing a
+// per-subject offset such as a rotated sensor. Needs rows of every class of the node.
+void RecenterSvm(SvmModel& m, const Dataset& data, const NodeData& nd) {
+  const std::size_t nf = m.features.size();
+  std::vector<std::vector<double>> sums(static_cast<std::size_t>(m.num_classes), std::vector<double>(nf, 0.0));
+  std::vector<double> counts(static_cast<std::size_t>(m.num_classes), 0.0);
+  for (std::size_t i = 0; i < nd.rows.size(); ++i) {
+    const std::size_t c = static_cast<std::size_t>(nd.labels[i]);
+    counts[c] += 1;
+    for (std::size_t k = 0; k < nf; ++k) sums[c][k] += data.x.at(nd.rows[i], m.features[k]);
+  }
+  std::vector<int> classes;
+  for (const SvmModel::Pair& p : m.pairs) {
+    classes.push_back(p.a);
+    classes.push_back(p.b);
+  }
+  std::sort(classes.begin(), classes.end());
+  classes.erase(std::unique(classes.begin(), classes.end()), classes.end());
+  for (int c : classes) {
+    if (counts[static_cast<std::size_t>(c)] == 0) return;
+  }
+  for (std::size_t k = 0; k < nf; ++k) {
+    double mean = 0;
+    for (int c : classes) mean += sums[static_cast<std::size_t>(c)][k] / counts[static_cast<std::size_t>(c)];
+    m.center[k] = mean / static_cast<double>(classes.size());
+  }
+}
+
+void PersonalizeSvm(SvmModel& m, const Dataset& data, const NodeData& nd, bool recenter) {
+  if (recenter) RecenterSvm(m, data, nd);
   SvmScratch scratch;
   std::vector<std::vector<double>> decisions(nd.rows.size(), std::vector<double>(m.pairs.size()));
   for (std::size_t i = 0; i < nd.rows.size(); ++i) {
@@ -842,7 +892,7 @@ StatusOr<HybridTree> PersonalizeTree(const HybridTree& tree, const Dataset& data
       case RuleType::kKernelNb: PersonalizeKnb(node.rule.knb, data, nd, options.prior_rows); break;
       case RuleType::kSvmLinear:
       case RuleType::kSvmRbf:
-        if (options.refit_svm_thresholds) PersonalizeSvm(node.rule.svm, data, nd);
+        if (options.refit_svm_thresholds) PersonalizeSvm(node.rule.svm, data, nd, options.recenter_svm);
         break;
     }
   }

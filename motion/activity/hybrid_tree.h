@@ -9,8 +9,8 @@
 // criterion, at most max_features); the SVMs are also tried on all features. If a node's best
 // error exceeds th_err the structure is dropped and the next candidate is tried.
 //
-// Classification multiplies the node posteriors along each root-to-leaf path, so every window
-// gets a full posterior over the classes.
+// Classification descends from the root along the most probable child; the node posteriors
+// multiplied along each root-to-leaf path give every window a full posterior over the classes.
 #pragma once
 
 #include <cstdint>
@@ -90,13 +90,17 @@ struct TreeTrainOptions {
   int max_features = 30;       // bound of the greedy forward selection
   double min_gain = 0.002;     // stop when the weighted error improves less than this
   int selection_per_cell = 40;  // rows per (subject, class) for the greedy selection
-  int cv_per_cell = 20;         // rows per (subject, class) for comparing (F, D) candidates
+  int cv_per_cell = 10;         // rows per (subject, class) for comparing (F, D) candidates
   int svm_fit_per_cell = 25;    // rows per (subject, class) for the final SVM fit
   bool svm_try_all_features = true;  // also try the SVMs on all features
+  // Also try the SVMs on the greedy subset (off: measured worse for unseen subjects, the
+  // small subsets picked on the training subjects transfer badly; docs/evaluation-activity.md).
+  bool svm_try_greedy_features = false;
+  int svm_fit_budget = 2400;  // final SVM fit: at least this many rows when the node has them
   bool nb_try_all_features = true;   // also try the NB rules on all features
   // Candidates whose error is within this of the best count as tied; the tie goes to the one
   // with more features.
-  double tie_tolerance = 0.01;
+  double tie_tolerance = 0.0;
   std::vector<double> svm_c = {1.0, 10.0};       // RBF C grid
   std::vector<double> svm_gamma_scale = {1.0};   // RBF γ = scale / #features
   std::vector<double> linear_c = {1.0};
@@ -153,7 +157,8 @@ StatusOr<CandidateStructure> AutoStructure(const Dataset& data, std::span<const 
 class TreeClassifier {
  public:
   explicit TreeClassifier(const HybridTree& tree);
-  // Fills `posterior` (num_classes values) and returns the most probable class.
+  // Fills `posterior` (num_classes values: node posteriors multiplied along each path) and
+  // returns the class reached by descending along the most probable child at each node.
   int Classify(const float* row, std::span<double> posterior);
 
  private:
@@ -165,11 +170,13 @@ class TreeClassifier {
 // Personalization (ch. 2 §III.1): keep structure, features and rule types; refit only the
 // decision parameters from a short labelled recording of one subject. Gaussian NB: means and
 // variances shrunk toward the subject's (prior weight `prior_rows` rows); kernel NB: densities
-// mixed with the subject's; SVM: each pairwise threshold ρ re-chosen to minimize the subject's
-// errors.
+// mixed with the subject's; SVM: the input centre moved to the subject's class-balanced mean,
+// then each pairwise threshold ρ re-chosen to minimize the subject's errors.
 struct PersonalizeOptions {
   double prior_rows = 5.0;
   bool refit_svm_thresholds = true;
+  // SVM: re-centre the input standardization on the subject's class-balanced mean first.
+  bool recenter_svm = true;
 };
 StatusOr<HybridTree> PersonalizeTree(const HybridTree& tree, const Dataset& data,
                                      std::span<const int> rows, const PersonalizeOptions& options);

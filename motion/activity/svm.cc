@@ -2,11 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/ml.hpp>
 
 namespace ambulo::motion::activity {
 namespace {
+
+// Standardized inputs are clipped to ±kZClip: a feature that barely varies in the training rows
+// (e.g. gyro variance of a static node) would otherwise give an unseen subject's window a huge
+// z, zero every RBF kernel value and collapse all decisions onto one class.
+constexpr double kZClip = 5.0;
 
 // Rows of `data` as an OpenCV sample matrix, standardized with center/scale when given.
 cv::Mat SampleMatrix(const TrainingView& data, std::span<const int> features,
@@ -17,7 +23,7 @@ cv::Mat SampleMatrix(const TrainingView& data, std::span<const int> features,
     float* out = samples.ptr<float>(static_cast<int>(i));
     for (std::size_t k = 0; k < features.size(); ++k) {
       double v = row[features[k]];
-      if (center != nullptr) v = (v - (*center)[k]) / (*scale)[k];
+      if (center != nullptr) v = std::clamp((v - (*center)[k]) / (*scale)[k], -kZClip, kZClip);
       out[k] = static_cast<float>(v);
     }
   }
@@ -38,7 +44,6 @@ Status CheckView(const TrainingView& data, std::span<const int> features) {
   return Status::Ok();
 }
 
-double Sigmoid(double v) { return 1.0 / (1.0 + std::exp(-v)); }
 
 }  // namespace
 
@@ -147,7 +152,7 @@ void SvmDecisions(const SvmModel& model, const float* row, SvmScratch& scratch,
   scratch.z.resize(nf);
   scratch.kernel.resize(static_cast<std::size_t>(model.num_support_vectors));
   for (std::size_t k = 0; k < nf; ++k) {
-    scratch.z[k] = (row[model.features[k]] - model.center[k]) / model.scale[k];
+    scratch.z[k] = std::clamp((row[model.features[k]] - model.center[k]) / model.scale[k], -kZClip, kZClip);
   }
   for (int s = 0; s < model.num_support_vectors; ++s) {
     const float* sv = model.support_vectors.data() + static_cast<std::ptrdiff_t>(s) * nf;
@@ -175,19 +180,34 @@ void SvmDecisions(const SvmModel& model, const float* row, SvmScratch& scratch,
 
 void SvmPosterior(const SvmModel& model, const float* row, SvmScratch& scratch,
                   std::span<double> out) {
-  std::fill(out.begin(), out.end(), 0.0);
   std::vector<double>& decisions = scratch.decisions;
   decisions.resize(model.pairs.size());
   SvmDecisions(model, row, scratch, decisions);
+  // log p_c ∝ Σ_pairs log σ(±s·d): each pairwise decision is a probability that c beats the
+  // other class; classes without pairs get probability 0.
+  std::fill(out.begin(), out.end(), 0.0);
+  std::vector<char>& seen = scratch.seen;
+  seen.assign(out.size(), 0);
   for (std::size_t p = 0; p < model.pairs.size(); ++p) {
-    const double s = Sigmoid(model.margin_scale * decisions[p]);
-    out[static_cast<std::size_t>(model.pairs[p].a)] += s;
-    out[static_cast<std::size_t>(model.pairs[p].b)] += 1.0 - s;
+    const double v = model.margin_scale * decisions[p];
+    // log σ(v) = −log(1 + e^−v), computed stably.
+    const double log_a = v >= 0 ? -std::log1p(std::exp(-v)) : v - std::log1p(std::exp(v));
+    const double log_b = log_a - v;  // log σ(−v)
+    out[static_cast<std::size_t>(model.pairs[p].a)] += log_a;
+    out[static_cast<std::size_t>(model.pairs[p].b)] += log_b;
+    seen[static_cast<std::size_t>(model.pairs[p].a)] = 1;
+    seen[static_cast<std::size_t>(model.pairs[p].b)] = 1;
   }
-  const double total = static_cast<double>(model.pairs.size());
-  if (total > 0) {
-    for (double& v : out) v /= total;
+  double top = -std::numeric_limits<double>::infinity();
+  for (std::size_t c = 0; c < out.size(); ++c) {
+    if (seen[c]) top = std::max(top, out[c]);
   }
+  double sum = 0;
+  for (std::size_t c = 0; c < out.size(); ++c) {
+    out[c] = seen[c] ? std::exp(out[c] - top) : 0.0;
+    sum += out[c];
+  }
+  for (double& v : out) v /= sum;
 }
 
 struct RandomForest::Impl {

@@ -1,11 +1,12 @@
 // Support vector machine node classifier (thesis ch. 1 §III.3), trained with OpenCV's C-SVC
 // (one-vs-one for more than two classes) on standardized inputs. The trained decision functions
 // are copied out into a plain value, so prediction, serialization and personalization need no
-// OpenCV: decision_ab(x) = Σ_i α_i K(s_i, x) − ρ_ab, positive for class a.
+// OpenCV: decision_ab(x) = Σ_i α_i K(s_i, z) − ρ_ab, positive for class a, where
+// z = clamp((x − center) / scale, ±5) is the standardized, clipped input.
 //
-// Posteriors: each pair (a, b) votes σ(s·d_ab) for a and 1 − σ(s·d_ab) for b (s =
-// margin_scale); the votes are normalised over the C(C−1)/2 pairs ("soft voting"). The
-// decision margin itself is available through SvmDecisions.
+// Posteriors: σ(s·d_ab) is read as the probability that a beats b (s = margin_scale); a class's
+// posterior is proportional to the product of its pairwise probabilities. The decision margins
+// themselves are available through SvmDecisions.
 #pragma once
 
 #include <cstdint>
@@ -24,7 +25,7 @@ struct SvmParams {
   SvmKernel kernel = SvmKernel::kRbf;
   double c = 1.0;
   double gamma = 0.0;  // RBF: K = exp(−γ‖x − y‖²) on standardized inputs; 0 → 1 / #features
-  int max_iterations = 10000;
+  int max_iterations = 200000;
   double epsilon = 1e-3;
 };
 
@@ -60,12 +61,13 @@ struct SvmScratch {
   std::vector<double> z;       // standardized input
   std::vector<double> kernel;  // per support vector
   std::vector<double> decisions;  // per pair
+  std::vector<char> seen;         // per class
 };
 
 // The decision value of every pair, in model.pairs order.
 void SvmDecisions(const SvmModel& model, const float* row, SvmScratch& scratch,
                   std::span<double> out);
-// Soft-vote posterior over the model's classes.
+// Pairwise-product posterior over the model's classes.
 void SvmPosterior(const SvmModel& model, const float* row, SvmScratch& scratch,
                   std::span<double> out);
 
