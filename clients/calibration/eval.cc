@@ -181,6 +181,7 @@ struct CalibArgs {
   int rotations = 5;
   double jitter_m = 0.004, jitter_deg = 2.0, camera_rate = 30.0, window_s = 0.0, min_deg = 10, max_deg = 90;
   double holt_alpha = 0.35, holt_beta = 0.53;
+  double time_offset_s = 0.0;  // added to the IMU clock (IMU time = camera time + offset)
   std::uint64_t seed = 1;
 };
 
@@ -252,6 +253,7 @@ void RunCalibrationBroad(const CalibArgs& a) {
       imu.location = "right_upper_arm";
       imu.rate_hz = kBroadRateHz;
       imu.t = tr->t;
+      for (double& t : imu.t) t += a.time_offset_s;
       imu.data.reserve(tr->t.size() * 6);
       for (std::size_t i = 0; i < tr->t.size(); ++i) {
         const Eigen::Vector3d ma = truth.conjugate() * tr->acc[i];
@@ -288,7 +290,7 @@ void RunCalibrationBroad(const CalibArgs& a) {
   }
   std::cout << "| **all** | wahba " << Summary(all_w) << "\n| **all** | thesis " << Summary(all_t) << "\n";
   std::cout << "\nwahba time offset found: median " << F(Quantile(offsets, 0.5), 4) << " s, p10 "
-            << F(Quantile(offsets, 0.1), 4) << " s, p90 " << F(Quantile(offsets, 0.9), 4) << " s (truth 0)\n";
+            << F(Quantile(offsets, 0.1), 4) << " s, p90 " << F(Quantile(offsets, 0.9), 4) << " s (truth " << a.time_offset_s << ")\n";
 }
 
 // ---------------------------------------------------------------- (c) synthetic wrist cases
@@ -392,6 +394,7 @@ void RegisterEvalCommands(CLI::App* eval) {
     c->add_option("--jitter-m", a->jitter_m, "camera position jitter SD, m")->capture_default_str();
     c->add_option("--jitter-deg", a->jitter_deg, "camera orientation jitter SD, deg")->capture_default_str();
     c->add_option("--camera-rate", a->camera_rate, "camera rate, Hz")->capture_default_str();
+    c->add_option("--time-offset", a->time_offset_s, "shift the IMU clock by this many s")->capture_default_str();
     c->add_option("--window-s", a->window_s, "calibrate separate windows of this length (0 = whole trial)")->capture_default_str();
     c->add_option("--min-deg", a->min_deg, "smallest rotation angle")->capture_default_str();
     c->add_option("--max-deg", a->max_deg, "largest rotation angle")->capture_default_str();
