@@ -112,6 +112,7 @@ StatusOr<nlohmann::json> EvaluateProtocol(const WindowedData& wd, const EvalOpti
   AMBULO_RETURN_IF_ERROR(st);
   if (wd.data.windows.empty()) return motion::FailedPrecondition("no labelled windows to evaluate");
   Collected all;
+  std::array<bool, mc::kNumMembers> trained{};  // members that exist in at least one split
   nlohmann::json per_split = nlohmann::json::array();
   for (const Split& s : splits) {
     if (s.train.empty() || s.test.empty()) {
@@ -138,6 +139,7 @@ StatusOr<nlohmann::json> EvaluateProtocol(const WindowedData& wd, const EvalOpti
     nlohmann::json alpha = nlohmann::json::object();
     for (int m = 0; m < mc::kNumMembers; ++m) {
       if (!model.HasMember(static_cast<mc::MemberKind>(m))) continue;
+      trained[m] = true;
       alpha[std::string(mc::MemberName(static_cast<mc::MemberKind>(m)))] = {
           {"alpha", model.alpha[m]}, {"validation_accuracy", model.validation_accuracy[m]},
           {"validation_coverage", model.validation_coverage[m]}};
@@ -163,7 +165,7 @@ StatusOr<nlohmann::json> EvaluateProtocol(const WindowedData& wd, const EvalOpti
   out["protocol"] = o.protocol;
   nlohmann::json members = nlohmann::json::object();
   for (int m = 0; m < mc::kNumMembers; ++m) {
-    if (!o.params.use[m]) continue;
+    if (!o.params.use[m] || !trained[m]) continue;  // e.g. no Wi-Fi in ExtraSensory
     members[std::string(mc::MemberName(static_cast<mc::MemberKind>(m)))] =
         ReportJson(mc::EvaluateClassification(all.truth, all.members[m]));
   }
