@@ -1,0 +1,27 @@
+// `ambulo` subcommands for orientation and trajectory reconstruction (issue 6):
+//
+//   ambulo import broad <broad-dir> <out-root>
+//       one session per BROAD trial; the optical orientation goes to
+//       reference/orientation.csv (t,qw,qx,qy,qz,movement)
+//   ambulo orient <session> --sensor ID [--method gyro|ahrs|ahrs6|device] --out quat.csv [--json]
+//       t,qw,qx,qy,qz, sensor -> world (z up; x east when a magnetometer is used)
+//   ambulo reconstruct <session> --sensor ID [--method ...] [--zupt ...] --out traj.csv [--json]
+//       t,x,y,z in m, z-up world frame, origin at the first sample; the JSON has
+//       final_position_m, distance_m, stationary_fraction, method
+//   ambulo eval orientation <broad-dir | session-root> [--method ...] [--json]
+//       BROAD's total/heading/inclination RMSE over movement phases, with VQF's anchors
+//   ambulo eval trajectory <xio-dir> [--method ...] [--json]
+//       final displacement of the x-io closed-loop walks, with x-io's anchors
+//
+// Machine-readable output is one JSON object on stdout; progress and errors go to stderr.
+// A failing command throws CLI::RuntimeError(1).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace ambulo::cli::trajectory {
+
+// Adds the subcommands above to `app` (reusing existing "import" and "eval" parents).
+void RegisterTrajectoryCommands(CLI::App& app);
+
+}  // namespace ambulo::cli::trajectory

@@ -1,0 +1,155 @@
+// Dead reckoning: zero-velocity detection, drift removal and the ESKF/RTS smoother on simulated
+// walks with exact ground truth, and the bad-input statuses.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "motion/trajectory/dead_reckoning.h"
+#include "motion/trajectory/zero_velocity.h"
+#include "tests/motion/trajectory/sim_imu.h"
+
+namespace ambulo::motion::trajectory {
+namespace {
+
+using testing::Pose;
+using testing::SimNoise;
+using testing::SimulateImu;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+SimNoise MemsNoise() {
+  SimNoise n;
+  n.acc_sigma = 0.03;
+  n.gyro_sigma = 0.2 * kDeg;
+  n.acc_bias = Eigen::Vector3d(0.02, -0.03, 0.01);
+  n.gyro_bias = Eigen::Vector3d(0.3, -0.2, 0.25) * kDeg;
+  n.seed = 11;
+  return n;
+}
+
+TEST(ZuptIntegrator, HoldsPositionDuringStance) {
+  auto still = [](double) { return Pose{Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity()}; };
+  const ImuStream imu = SimulateImu(still, 20.0, 200.0, MemsNoise());
+  for (ReconstructMethod m : {ReconstructMethod::kDriftRemoval, ReconstructMethod::kEskf,
+                              ReconstructMethod::kEskfRts}) {
+    ReconstructOptions o;
+    o.method = m;
+    auto tr = Reconstruct(imu, o);
+    ASSERT_TRUE(tr.ok()) << tr.status().ToString();
+    EXPECT_GT(tr->stationary_fraction, 0.99) << ReconstructMethodName(m);
+    double worst = 0.0;
+    for (const auto& p : tr->position_m) worst = std::max(worst, p.norm());
+    EXPECT_LT(worst, 0.005) << ReconstructMethodName(m);
+  }
+}
+
+TEST(ZuptIntegrator, WithoutZuptTheSameDataDrifts) {
+  // Control for the test above: plain integration of the same biased data runs away, so the
+  // zero-velocity updates are what holds the position.
+  auto still = [](double) { return Pose{Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity()}; };
+  const ImuStream imu = SimulateImu(still, 20.0, 200.0, MemsNoise());
+  Eigen::Vector3d v = Eigen::Vector3d::Zero(), p = Eigen::Vector3d::Zero();
+  for (std::size_t i = 1; i < imu.num_frames(); ++i) {
+    const float* f = imu.frame(i);
+    const Eigen::Vector3d a(f[0], f[1], f[2] - kStandardGravity);
+    v += a * (imu.t[i] - imu.t[i - 1]);
+    p += v * (imu.t[i] - imu.t[i - 1]);
+  }
+  EXPECT_GT(p.norm(), 1.0);
+}
+
+TEST(ZeroVelocity, DetectorsFindTheStances) {
+  const testing::Walk walk = testing::SquareWalk(3, 1.0);
+  const ImuStream imu = SimulateImu(walk.pose, walk.duration_s, 200.0, MemsNoise());
+  // Ground truth: the foot is still when the pose does not change.
+  std::vector<std::uint8_t> truth(imu.num_frames());
+  std::vector<double> speed(imu.num_frames());
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    const Pose a = walk.pose(imu.t[i] - 0.01), b = walk.pose(imu.t[i] + 0.01);
+    truth[i] = (a.p - b.p).norm() < 1e-6 ? 1 : 0;
+    speed[i] = (a.p - b.p).norm() / 0.02;
+  }
+  std::vector<Eigen::Quaterniond> q(imu.num_frames());
+  for (std::size_t i = 0; i < q.size(); ++i) q[i] = walk.pose(imu.t[i]).q;
+  for (ZuptDetector d : {ZuptDetector::kAccMagnitude, ZuptDetector::kAngularRate,
+                         ZuptDetector::kShoe}) {
+    ZuptParams p;
+    p.detector = d;
+    auto st = DetectStationary(imu, q, p);
+    ASSERT_TRUE(st.ok());
+    std::size_t false_still = 0, agree = 0;
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      if ((*st)[i] && speed[i] > 0.1) ++false_still;
+      if ((*st)[i] == truth[i]) ++agree;
+    }
+    // Never call a foot moving faster than 0.1 m/s still (that would corrupt the velocity);
+    // mostly agree otherwise.
+    // The angular-rate rule cannot see the slow start and end of a swing (the foot already
+    // translates while it barely rotates), hence its looser bound.
+    const double limit = d == ZuptDetector::kAngularRate ? 0.04 : 0.005;
+    EXPECT_LT(static_cast<double>(false_still) / truth.size(), limit) << ZuptDetectorName(d);
+    EXPECT_GT(static_cast<double>(agree) / truth.size(), 0.85) << ZuptDetectorName(d);
+  }
+}
+
+TEST(Reconstruct, ClosesASimulatedLoop) {
+  const testing::Walk walk = testing::SquareWalk(4, 1.2);  // 19.2 m loop
+  const ImuStream imu = SimulateImu(walk.pose, walk.duration_s, 200.0, MemsNoise());
+  for (ReconstructMethod m : {ReconstructMethod::kDriftRemoval, ReconstructMethod::kEskfRts}) {
+    ReconstructOptions o;
+    o.method = m;
+    auto tr = Reconstruct(imu, o);
+    ASSERT_TRUE(tr.ok()) << tr.status().ToString();
+    // Drift removal leaves a vertical drift of a few cm per stride; the smoother does not.
+    const double limit = m == ReconstructMethod::kEskfRts ? 0.1 : 0.7;
+    EXPECT_LT(tr->final_position_m.norm(), limit) << ReconstructMethodName(m);
+    EXPECT_LT(tr->final_position_m.head<2>().norm(), 0.1) << ReconstructMethodName(m);
+    EXPECT_NEAR(tr->distance_m, 19.2, 1.0) << ReconstructMethodName(m);
+    // The horizontal path follows the truth all the way round.
+    double worst = 0.0;
+    for (std::size_t i = 0; i < imu.num_frames(); i += 50) {
+      worst = std::max(worst, (tr->position_m[i] - walk.pose(imu.t[i]).p).head<2>().norm());
+    }
+    EXPECT_LT(worst, 0.25) << ReconstructMethodName(m);
+  }
+}
+
+TEST(Reconstruct, BadInputGivesStatus) {
+  const testing::Walk walk = testing::SquareWalk(2, 1.0);
+  const ImuStream imu = SimulateImu(walk.pose, walk.duration_s, 200.0, MemsNoise());
+
+  // No stationary start: drop the first 2.5 s (rest and first stance).
+  ImuStream late = imu;
+  const std::size_t cut = 500 + 20;
+  late.t.erase(late.t.begin(), late.t.begin() + cut);
+  late.data.erase(late.data.begin(), late.data.begin() + cut * 6);
+  // The walk keeps stances of 0.5 s, so demand a longer initial rest.
+  ReconstructOptions strict;
+  strict.initial_rest_min_s = 1.0;
+  auto r = Reconstruct(late, strict);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(r.status().message().find("stationary"), std::string::npos);
+
+  // A gap of one second in the middle.
+  ImuStream gap = imu;
+  for (std::size_t i = gap.t.size() / 2; i < gap.t.size(); ++i) gap.t[i] += 1.0;
+  r = Reconstruct(gap, {});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(r.status().message().find("gap"), std::string::npos);
+
+  ImuStream empty = imu;
+  empty.t.clear();
+  empty.data.clear();
+  EXPECT_EQ(Reconstruct(empty, {}).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_FALSE(ParseReconstructMethod("magic").ok());
+  EXPECT_FALSE(ParseZuptDetector("magic").ok());
+}
+
+}  // namespace
+}  // namespace ambulo::motion::trajectory

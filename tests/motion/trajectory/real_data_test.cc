@@ -1,0 +1,66 @@
+// Regression guards on the public datasets (AMBULO_DATA, default ../shared/data): BROAD for the
+// attitude filter, x-io Gait-Tracking for dead reckoning. Thresholds are a little above the
+// values measured when the test was written (docs/evaluation-trajectory.md).
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "clients/trajectory/datasets.h"
+#include "motion/orientation/estimate.h"
+#include "motion/trajectory/dead_reckoning.h"
+
+namespace ambulo {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path DataRoot() {
+  if (const char* env = std::getenv("AMBULO_DATA"); env != nullptr && *env) return env;
+  return fs::path(AMBULO_SOURCE_DIR) / ".." / "shared" / "data";
+}
+
+TEST(BroadRealData, AttitudeFilterStaysNearVqf) {
+  const fs::path dir = DataRoot() / "broad";
+  if (!fs::exists(dir)) GTEST_SKIP() << "BROAD not found at " << dir << " (set AMBULO_DATA)";
+  // trial prefix -> guard on the 9-axis total RMSE (deg).
+  const std::map<std::string, double> guards = {
+      {"01", 2.4}, {"06", 4.3}, {"10", 2.2}, {"15", 2.8}, {"21", 4.4},
+      {"24", 1.8}, {"26", 1.95}, {"28", 2.45}, {"32", 1.95}};
+  auto files = cli::trajectory::ListBroadTrials(dir);
+  ASSERT_TRUE(files.ok()) << files.status().ToString();
+  int checked = 0;
+  for (const fs::path& f : *files) {
+    const auto g = guards.find(f.filename().string().substr(0, 2));
+    if (g == guards.end()) continue;
+    auto trial = cli::trajectory::ReadBroadTrial(f);
+    ASSERT_TRUE(trial.ok()) << trial.status().ToString();
+    auto r = motion::orientation::EstimateOrientation(trial->imu, {});
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    auto e = motion::orientation::CompareOrientation(r->q, trial->reference, trial->movement);
+    ASSERT_TRUE(e.ok());
+    EXPECT_LT(e->total_rmse_deg, g->second) << trial->name;
+    ++checked;
+  }
+  EXPECT_EQ(checked, 9);
+}
+
+TEST(XioRealData, ClosedLoopWalksEndNearTheStart) {
+  const fs::path dir = DataRoot() / "xio-gait-tracking";
+  if (!fs::exists(dir)) GTEST_SKIP() << "x-io data not found at " << dir << " (set AMBULO_DATA)";
+  // Final displacement guards (m); x-io's own results are 0.082 and 0.421.
+  const std::map<std::string, double> guards = {{"short_walk", 0.35}, {"long_walk", 1.6}};
+  for (const auto& [name, guard] : guards) {
+    auto imu = cli::trajectory::ReadXioWalk(dir / (name + ".csv.xz"));
+    ASSERT_TRUE(imu.ok()) << imu.status().ToString();
+    auto tr = motion::trajectory::Reconstruct(*imu, {});
+    ASSERT_TRUE(tr.ok()) << tr.status().ToString();
+    EXPECT_LT(tr->final_position_m.norm(), guard) << name;
+    EXPECT_GT(tr->distance_m, 10.0) << name;
+  }
+}
+
+}  // namespace
+}  // namespace ambulo
