@@ -5,9 +5,10 @@
 // linear SVM, RBF SVM}. Training (Fig. 2.2) takes candidate structures (the class subsets) and,
 // per node, picks the (F, D) that minimizes the subject-weighted error Σ_j w_j P_d,j,t, where
 // P_d,j,t is the node's error on subject j's rows when trained on the other subjects (leave one
-// subject out inside the training set). F comes from bounded greedy forward selection (Gaussian NB
-// criterion, at most max_features); the SVMs are also tried on all features. If a node's best
-// error exceeds th_err the structure is dropped and the next candidate is tried.
+// subject out inside the training set). For the NB rules F is the bounded greedy forward
+// selection (Gaussian NB criterion with a log-loss term, at most max_features) or all features;
+// the SVMs use all features (optionally also the greedy subset). If a node's best error exceeds
+// th_err the structure is dropped and the next candidate is tried.
 //
 // Classification descends from the root along the most probable child; the node posteriors
 // multiplied along each root-to-leaf path give every window a full posterior over the classes.
