@@ -1,1 +1,4 @@
-# sources: target_sources(ambulo_motion PRIVATE ...)
+# Synthetic session generator (pure: no files, clocks or threads).
+target_sources(ambulo_motion PRIVATE
+  simulator.cc
+)
