@@ -173,6 +173,36 @@ void AddImportBroad(CLI::App& app) {
   });
 }
 
+void AddImportXio(CLI::App& app) {
+  CLI::App* import = Parent(app, "import", "import a public dataset into session directories");
+  CLI::App* cmd = import->add_subcommand("xio", "x-io Gait-Tracking: one session per walk");
+  auto dir = std::make_shared<std::string>();
+  auto out_root = std::make_shared<std::string>();
+  cmd->add_option("xio-dir", *dir, "folder with short_walk.csv.xz and long_walk.csv.xz")
+      ->required();
+  cmd->add_option("out-root", *out_root, "folder to create the sessions in")->required();
+  cmd->callback([=] {
+    json sessions = json::array();
+    for (const char* name : {"short_walk", "long_walk"}) {
+      fs::path file = fs::path(*dir) / (std::string(name) + ".csv.xz");
+      if (!fs::exists(file)) file = fs::path(*dir) / (std::string(name) + ".csv");
+      motion::ImuStream imu = OrFail(ReadXioWalk(file));
+      motion::Session s;
+      s.meta.session_id = std::string("xio-") + name;
+      s.meta.patient_id = "xio";
+      s.meta.device_id = "ngimu";
+      s.meta.start_time = "2022-01-01T00:00:00Z";
+      s.meta.start_time_unix_us = 1640995200000000LL;
+      s.meta.sensors.push_back({imu.sensor_id, imu.location, imu.rate_hz, "imu/" + imu.sensor_id + ".csv"});
+      s.imus.push_back(std::move(imu));
+      const fs::path sdir = fs::path(*out_root) / name;
+      OrFail(storage::format::WriteSessionDir(s, sdir));
+      sessions.push_back({{"walk", name}, {"dir", sdir.string()}});
+    }
+    EmitJson(json{{"sessions", sessions}}, "");
+  });
+}
+
 // ---- orient ---------------------------------------------------------------------------------
 
 void AddOrient(CLI::App& app) {
@@ -457,6 +487,7 @@ void AddEvalTrajectory(CLI::App& app) {
 
 void RegisterTrajectoryCommands(CLI::App& app) {
   AddImportBroad(app);
+  AddImportXio(app);
   AddOrient(app);
   AddEvalOrientation(app);
   AddReconstruct(app);

@@ -3,6 +3,8 @@
 //   ambulo import broad <broad-dir> <out-root>
 //       one session per BROAD trial; the optical orientation goes to
 //       reference/orientation.csv (t,qw,qx,qy,qz,movement)
+//   ambulo import xio <xio-dir> <out-root>
+//       one session per x-io Gait-Tracking walk (IMU "foot", SI units)
 //   ambulo orient <session> --sensor ID [--method gyro|ahrs|ahrs6|device] --out quat.csv [--json]
 //       t,qw,qx,qy,qz, sensor -> world (z up; x east when a magnetometer is used)
 //   ambulo reconstruct <session> --sensor ID [--method ...] [--zupt ...] --out traj.csv [--json]

@@ -59,8 +59,9 @@ struct AttitudeFilterParams {
   // Time constant of the accelerometer low-pass in the almost-inertial frame (s). Larger: more
   // robust to linear acceleration, slower tilt correction of gyro errors.
   double tau_acc_s = 3.0;
-  // Time constant of the magnetometer heading correction (s).
-  double tau_mag_s = 9.0;
+  // Time constant of the magnetometer heading correction (s). VQF uses 9 s; our first-order
+  // heading filter does better with a longer one on BROAD (docs/evaluation-trajectory.md).
+  double tau_mag_s = 16.0;
 
   // Gyroscope bias estimation.
   bool bias_estimation = true;

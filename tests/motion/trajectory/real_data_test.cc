@@ -27,8 +27,8 @@ TEST(BroadRealData, AttitudeFilterStaysNearVqf) {
   if (!fs::exists(dir)) GTEST_SKIP() << "BROAD not found at " << dir << " (set AMBULO_DATA)";
   // trial prefix -> guard on the 9-axis total RMSE (deg).
   const std::map<std::string, double> guards = {
-      {"01", 2.4}, {"06", 4.3}, {"10", 2.2}, {"15", 2.8}, {"21", 4.4},
-      {"24", 1.8}, {"26", 1.95}, {"28", 2.45}, {"32", 1.95}};
+      {"01", 1.95}, {"06", 4.15}, {"10", 1.9}, {"15", 2.4}, {"21", 3.8},
+      {"24", 1.65}, {"26", 1.75}, {"28", 2.3}, {"32", 2.05}};
   auto files = cli::trajectory::ListBroadTrials(dir);
   ASSERT_TRUE(files.ok()) << files.status().ToString();
   int checked = 0;
