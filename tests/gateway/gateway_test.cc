@@ -953,6 +953,16 @@ TEST(GatewayMetricsTest, CountsIngestAndServesPrometheus) {
   auto meta = Metadata(id, d.patient_id);
   ASSERT_TRUE(Upload(*env->gateway, d.token, &meta, {MakeChunk(id, 0, ImuChunk("right_wrist", 0, 10))}, 1)
                   .status.ok());
+  // One rejected upload, so the error counter has a sample even when this test runs alone.
+  const std::string bad_id = NewUuid(Rng());
+  auto bad_meta = Metadata(bad_id, d.patient_id);
+  EXPECT_FALSE(Upload(*env->gateway, d.token, &bad_meta,
+                      {MakeChunk(bad_id, 0, ImuChunk("no_such_sensor", 0, 10))}, 1)
+                   .status.ok());
+  // And one HTTP request, so the HTTP counter has a sample too.
+  httplib::Client h("127.0.0.1", env->gateway->http_port());
+  auto health = h.Get("/healthz");
+  ASSERT_TRUE(health);
   httplib::Client m("127.0.0.1", env->gateway->metrics_port());
   auto res = m.Get("/metrics");
   ASSERT_TRUE(res);
