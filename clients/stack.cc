@@ -82,8 +82,9 @@ motion::StatusOr<json> WaitPortFile(const fs::path& port_file, pid_t pid, const 
       auto j = json::parse(text, nullptr, /*allow_exceptions=*/false);
       if (!j.is_discarded() && j.is_object() && j.contains("grpc")) return j;
     }
-    ReapIfExited(pid);
-    if (!IsAlive(pid, binary)) {
+    // The child is ours: waitpid tells whether it exited. (Its /proc cmdline is still ours until
+    // it has called exec, so a name check here would race with the exec.)
+    if (ReapIfExited(pid) || !IsAlive(pid, "")) {
       return motion::FailedPrecondition(binary + " exited during start-up; end of " + log.string() +
                                         ":\n" + Tail(log));
     }
