@@ -21,7 +21,7 @@ DEMO="$DATA_DIR/demo"
 "$AMBULO" simulate "$DEMO/sessions" --patients "$PATIENTS" --days 1 --seed 7 >/dev/null
 
 mkdir -p "$DEMO/devices"
-for dir in "$DEMO"/sessions/*/; do
+for dir in "$DEMO"/sessions/*/*/; do
   patient=$("$PY" -c 'import json,sys; print(json.load(open(sys.argv[1]))["patient_id"])' "$dir/session.json")
   tokfile="$DEMO/devices/$patient.json"
   if [ ! -s "$tokfile" ]; then
