@@ -11,8 +11,3 @@ target_link_libraries(gateway_test PRIVATE
   PkgConfig::HTTPLIB nlohmann_json::nlohmann_json GTest::gtest_main)
 ambulo_target_warnings(gateway_test)
 gtest_discover_tests(gateway_test PROPERTIES LABELS "postgres" DISCOVERY_TIMEOUT 30)
-
-# Load generator (a tool, not a test): ingest frames/s into a durable cluster.
-add_executable(gateway_load gateway_load.cc)
-target_link_libraries(gateway_load PRIVATE ambulo_gateway_lib ambulo_db CLI11::CLI11)
-ambulo_target_warnings(gateway_load)
