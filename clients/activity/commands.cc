@@ -1,3 +1,4 @@
+#include "clients/command_util.h"
 #include "clients/activity/commands.h"
 
 #include <openssl/sha.h>
@@ -26,41 +27,11 @@ using motion::Status;
 using motion::StatusOr;
 using nlohmann::json;
 
-[[noreturn]] void Fail(const Status& st) {
-  std::cerr << "error: " << st.ToString() << "\n";
-  throw CLI::RuntimeError(1);
-}
-
-template <typename T>
-T OrFail(StatusOr<T> v) {
-  if (!v.ok()) Fail(v.status());
-  return std::move(v).value();
-}
-
-CLI::App* Parent(CLI::App& app, const std::string& name, const std::string& description) {
-  for (CLI::App* sub : app.get_subcommands({})) {
-    if (sub->get_name() == name) return sub;
-  }
-  CLI::App* sub = app.add_subcommand(name, description);
-  sub->require_subcommand(1);
-  return sub;
-}
-
-StatusOr<std::string> ReadFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return motion::NotFound("cannot open " + path.string());
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-Status WriteFile(const fs::path& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return motion::NotFound("cannot write " + path.string());
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!out) return motion::Internal("write failed: " + path.string());
-  return Status::Ok();
-}
+using cli::Fail;
+using cli::OrFail;
+using cli::Parent;
+using cli::ReadFile;
+using cli::WriteFile;
 
 std::vector<std::string> SplitList(const std::string& s) {
   std::vector<std::string> out;

@@ -1,3 +1,4 @@
+#include "clients/command_util.h"
 #include "clients/context/commands.h"
 
 #include <filesystem>
@@ -26,42 +27,11 @@ using motion::StatusOr;
 
 namespace {
 
-[[noreturn]] void Fail(const Status& st) {
-  std::cerr << "error: " << st.ToString() << "\n";
-  throw CLI::RuntimeError(1);
-}
-
-template <typename T>
-T OrFail(StatusOr<T> v) {
-  if (!v.ok()) Fail(v.status());
-  return std::move(v).value();
-}
-
-CLI::App* Parent(CLI::App& app, const std::string& name, const std::string& description) {
-  for (CLI::App* sub : app.get_subcommands({})) {
-    if (sub->get_name() == name) return sub;
-  }
-  CLI::App* sub = app.add_subcommand(name, description);
-  sub->require_subcommand(1);
-  return sub;
-}
-
-StatusOr<std::string> ReadFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return motion::NotFound("cannot open " + path.string());
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-Status WriteFile(const fs::path& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return motion::NotFound("cannot write " + path.string());
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  out.close();
-  if (!out) return motion::Internal("write failed: " + path.string());
-  return Status::Ok();
-}
+using cli::Fail;
+using cli::OrFail;
+using cli::Parent;
+using cli::ReadFile;
+using cli::WriteFile;
 
 void Emit(const json& j, const std::string& json_out) {
   if (json_out.empty() || json_out == "-") {
