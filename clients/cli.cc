@@ -36,6 +36,14 @@
 #include "clients/calibration/commands.h"
 #define AMBULO_REGISTER_CALIBRATION 1
 #endif
+#if defined(AMBULO_HAVE_CLI_PIPELINE) && __has_include("clients/pipeline/commands.h")
+#include "clients/pipeline/commands.h"
+#define AMBULO_REGISTER_PIPELINE 1
+#endif
+#if defined(AMBULO_HAVE_CLI_QUERY) && __has_include("clients/query/commands.h")
+#include "clients/query/commands.h"
+#define AMBULO_REGISTER_QUERY 1
+#endif
 
 namespace ambulo::cli {
 namespace {
@@ -581,6 +589,12 @@ void RegisterCommands(CLI::App& app, int* exit_code) {
 #endif
 #ifdef AMBULO_REGISTER_CALIBRATION
   calibration::RegisterCalibrationCommands(app);
+#endif
+#ifdef AMBULO_REGISTER_PIPELINE
+  pipeline::RegisterPipelineCommands(app);
+#endif
+#ifdef AMBULO_REGISTER_QUERY
+  query::RegisterQueryCommands(app);
 #endif
 }
 

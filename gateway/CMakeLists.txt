@@ -18,3 +18,7 @@ ambulo_target_warnings(ambulo_gateway_lib)
 add_executable(ambulo-gateway main.cc)
 target_link_libraries(ambulo-gateway PRIVATE ambulo_gateway_lib CLI11::CLI11)
 ambulo_target_warnings(ambulo-gateway)
+
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/web/CMakeLists.txt")
+  add_subdirectory(web)  # the clinician dashboard, bundled at build time
+endif()

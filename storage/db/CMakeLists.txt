@@ -1,9 +1,9 @@
-# Migrations, in order. Each file is embedded into the library as a raw string literal, so
-# binaries need no files at run time; editing a file re-runs CMake (CMAKE_CONFIGURE_DEPENDS).
-set(AMBULO_DB_MIGRATIONS
-  migrations/0001_init.sql
-  migrations/0002_jobs_eligible_index.sql
-)
+# Migrations: every migrations/NNNN_name.sql, applied in file-name order. Each file is embedded
+# into the library as a raw string literal, so binaries need no files at run time; adding or
+# editing a file re-runs CMake (CONFIGURE_DEPENDS / CMAKE_CONFIGURE_DEPENDS).
+file(GLOB AMBULO_DB_MIGRATIONS RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" CONFIGURE_DEPENDS
+  "${CMAKE_CURRENT_SOURCE_DIR}/migrations/[0-9][0-9][0-9][0-9]_*.sql")
+list(SORT AMBULO_DB_MIGRATIONS)
 set(AMBULO_DB_MIGRATION_ENTRIES "")
 foreach(migration IN LISTS AMBULO_DB_MIGRATIONS)
   set(migration_path "${CMAKE_CURRENT_SOURCE_DIR}/${migration}")
@@ -31,6 +31,8 @@ add_library(ambulo_db
   jobs.cc
   audit.cc
   models.cc
+  results.cc
+  query.cc
   "${CMAKE_CURRENT_BINARY_DIR}/migrations_embedded.cc"
 )
 target_include_directories(ambulo_db PUBLIC ${PROJECT_SOURCE_DIR})
