@@ -170,4 +170,67 @@ StatusOr<double> OldestQueuedAgeSeconds(Connection& conn, std::string_view kind)
   return r.GetDouble(0, 0);
 }
 
+Status SetJobResult(Connection& conn, std::int64_t job_id, std::string_view result_json) {
+  AMBULO_ASSIGN_OR_RETURN(Result r, conn.Prepared("jobs_set_result",
+                                                  "UPDATE jobs SET result = $2::jsonb "
+                                                  "WHERE job_id = $1",
+                                                  Params().Int8(job_id).Text(result_json)));
+  if (r.affected() == 0) return motion::NotFound("unknown job " + std::to_string(job_id));
+  return Status::Ok();
+}
+
+StatusOr<std::string> GetJobResult(Connection& conn, std::int64_t job_id) {
+  AMBULO_ASSIGN_OR_RETURN(Result r, conn.Prepared("jobs_get_result",
+                                                  "SELECT COALESCE(result::text, '') FROM jobs "
+                                                  "WHERE job_id = $1",
+                                                  Params().Int8(job_id)));
+  if (r.rows() == 0) return motion::NotFound("unknown job " + std::to_string(job_id));
+  return r.GetString(0, 0);
+}
+
+StatusOr<std::int64_t> RequeueSessions(Connection& conn, const ReprocessFilter& f) {
+  if (f.patient_id.empty() && f.study_id.empty()) {
+    return motion::InvalidArgument("reprocess needs a patient or a study");
+  }
+  Params p;
+  p.Text(f.patient_id).Text(f.study_id);
+  if (f.from.empty())
+    p.Null();
+  else
+    p.Timestamptz(f.from);
+  if (f.to.empty())
+    p.Null();
+  else
+    p.Timestamptz(f.to);
+  AMBULO_ASSIGN_OR_RETURN(
+      Result r,
+      conn.Prepared(
+          "jobs_requeue_sessions",
+          "INSERT INTO jobs (kind, session_id, patient_id) "
+          "SELECT 'process_session', s.session_id, s.patient_id FROM sessions s "
+          "WHERE s.state = 'complete' "
+          "  AND ($1::text = '' OR s.patient_id = $1::text) "
+          "  AND ($2::text = '' OR s.patient_id IN (SELECT patient_id FROM study_patients "
+          "                                         WHERE study_id = $2::text)) "
+          "  AND ($3::timestamptz IS NULL OR s.start_time >= $3::timestamptz) "
+          "  AND ($4::timestamptz IS NULL OR s.start_time < $4::timestamptz) "
+          "ON CONFLICT (session_id) WHERE kind = 'process_session' DO UPDATE SET "
+          "  state = 'queued', attempts = 0, run_after = now(), lease_owner = NULL, "
+          "  lease_expires_at = NULL, last_error = NULL, updated_at = now()",
+          p));
+  return r.affected();
+}
+
+StatusOr<Job> SessionJob(Connection& conn, std::string_view session_id) {
+  AMBULO_ASSIGN_OR_RETURN(
+      Result r, conn.Prepared("jobs_session_job",
+                              "SELECT " + std::string(kJobColumns) +
+                                  " FROM jobs WHERE session_id = $1::uuid AND kind = "
+                                  "'process_session' ORDER BY job_id DESC LIMIT 1",
+                              Params().Text(session_id)));
+  if (r.rows() == 0) return motion::NotFound("no process_session job for session " +
+                                             std::string(session_id));
+  return JobFromRow(r, 0);
+}
+
 }  // namespace ambulo::storage::db

@@ -78,4 +78,30 @@ motion::StatusOr<std::int64_t> QueueDepth(Connection& conn, std::string_view kin
 // with run_after <= now()); 0 if there is none.
 motion::StatusOr<double> OldestQueuedAgeSeconds(Connection& conn, std::string_view kind = "");
 
+// Records the outcome of the job's current run (a JSON object, e.g. per-step statuses of the
+// pipeline) in jobs.result; kept across retries until overwritten. NOT_FOUND for an unknown job.
+motion::Status SetJobResult(Connection& conn, std::int64_t job_id, std::string_view result_json);
+// jobs.result as JSON text ("" when NULL).
+motion::StatusOr<std::string> GetJobResult(Connection& conn, std::int64_t job_id);
+
+// Which complete sessions to reprocess: any combination of a patient, a study (its enrolled
+// patients) and a session start-time range [from, to) (RFC 3339; "" = open).
+struct ReprocessFilter {
+  std::string patient_id;
+  std::string study_id;
+  std::string from;
+  std::string to;
+};
+
+// (Re)queues the 'process_session' job of every complete session matching `filter`: the
+// existing job of a session is reset (queued, attempts 0, run now, no lease, no error); a
+// session without one gets a new job. A job that is running loses its lease, so its worker's
+// Complete fails and nothing it computed is committed; the job is re-run with the current
+// models. INVALID_ARGUMENT when neither a patient nor a study is given. Returns how many jobs
+// were queued.
+motion::StatusOr<std::int64_t> RequeueSessions(Connection& conn, const ReprocessFilter& filter);
+
+// The newest 'process_session' job of a session; NOT_FOUND if there is none.
+motion::StatusOr<Job> SessionJob(Connection& conn, std::string_view session_id);
+
 }  // namespace ambulo::storage::db

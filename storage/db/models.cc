@@ -21,6 +21,7 @@ ModelRecord ModelFromRow(const Result& r, int row) {
   m.patient_id = r.GetString(row, 5);
   m.created_at = r.GetString(row, 6);
   m.active = r.GetBool(row, 7);
+  m.payload_bytes = static_cast<std::int64_t>(m.payload.size());
   return m;
 }
 
@@ -104,6 +105,31 @@ StatusOr<ModelRecord> CurrentModel(Connection& conn, std::string_view kind,
                             (patient_id.empty() ? "" : " for patient " + std::string(patient_id)));
   }
   return ModelFromRow(r, 0);
+}
+
+StatusOr<std::vector<ModelRecord>> ListModels(Connection& conn, std::string_view kind) {
+  AMBULO_ASSIGN_OR_RETURN(
+      Result r, conn.Prepared("models_list",
+                              "SELECT model_id, kind, version, training_report::text, "
+                              "COALESCE(patient_id, ''), ambulo_rfc3339(created_at), active, "
+                              "octet_length(payload)::int8 FROM models "
+                              "WHERE $1::text = '' OR kind = $1::text "
+                              "ORDER BY created_at DESC, model_id DESC",
+                              Params().Text(kind), ResultFormat::kBinary));
+  std::vector<ModelRecord> out;
+  for (int i = 0; i < r.rows(); ++i) {
+    ModelRecord m;
+    m.model_id = r.GetInt64(i, 0);
+    m.kind = r.GetString(i, 1);
+    m.version = r.GetString(i, 2);
+    m.training_report_json = r.GetString(i, 3);
+    m.patient_id = r.GetString(i, 4);
+    m.created_at = r.GetString(i, 5);
+    m.active = r.GetBool(i, 6);
+    m.payload_bytes = r.GetInt64(i, 7);
+    out.push_back(std::move(m));
+  }
+  return out;
 }
 
 }  // namespace ambulo::storage::db

@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "motion/core/status.h"
 #include "storage/db/connection.h"
@@ -30,6 +31,7 @@ struct ModelRecord {
   std::string patient_id = {};  // "" = global
   std::string created_at = {};  // RFC 3339 UTC
   bool active = false;
+  std::int64_t payload_bytes = 0;  // size of payload (ListModels leaves payload empty)
 };
 
 // Stores a new (inactive) model; ALREADY_EXISTS if (kind, patient, version) exists.
@@ -43,5 +45,8 @@ motion::Status ActivateModel(Connection& conn, std::int64_t model_id);
 // (patient_id "" asks for the global one only). NOT_FOUND if there is none.
 motion::StatusOr<ModelRecord> CurrentModel(Connection& conn, std::string_view kind,
                                            std::string_view patient_id = "");
+
+// Models of `kind` ("" = all), newest first, without their payloads (payload_bytes is set).
+motion::StatusOr<std::vector<ModelRecord>> ListModels(Connection& conn, std::string_view kind = "");
 
 }  // namespace ambulo::storage::db
