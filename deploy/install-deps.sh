@@ -12,7 +12,13 @@ PACKAGES=(
   prometheus-cpp-dev libcli11-dev nlohmann-json3-dev libcpp-httplib-dev
   libzstd-dev liblzma-dev zlib1g-dev libssl-dev
   python3 python3-grpcio python3-sklearn python3-numpy
+  chromium
 )
+# The dashboard is bundled with npm at build time; any Node.js >= 18 with npm will do (Debian's
+# nodejs + npm, or an existing install from elsewhere).
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  PACKAGES+=(nodejs npm)
+fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do
