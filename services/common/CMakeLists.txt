@@ -13,3 +13,8 @@ target_link_libraries(ambulo_runtime
   PUBLIC ambulo_motion ambulo_proto gRPC::grpc++ CLI11::CLI11 prometheus-cpp::pull Threads::Threads
   PRIVATE gRPC::grpc++_reflection)
 ambulo_target_warnings(ambulo_runtime)
+
+# Container health check: a small binary so that images need not ship the CLI for it.
+add_executable(ambulo-health-probe health_probe_main.cc)
+target_link_libraries(ambulo-health-probe PRIVATE ambulo_runtime CLI11::CLI11)
+ambulo_target_warnings(ambulo-health-probe)
