@@ -1,4 +1,4 @@
-# The gateway: ingest (gRPC + HTTP), auth, limits, admin. All logic in ambulo_gateway_lib;
+# The gateway: ingest (gRPC + HTTP), auth, limits, admin, the query API and the dashboard's files. All logic in ambulo_gateway_lib;
 # ambulo-gateway only parses flags and wires.
 add_library(ambulo_gateway_lib
   validation.cc
@@ -7,6 +7,10 @@ add_library(ambulo_gateway_lib
   ingest.cc
   grpc_services.cc
   http_api.cc
+  query_auth.cc
+  query_api.cc
+  query_service.cc
+  static_files.cc
   gateway.cc
 )
 target_include_directories(ambulo_gateway_lib PUBLIC ${PROJECT_SOURCE_DIR})

@@ -2,6 +2,7 @@
 
 #include <chrono>
 
+#include "gateway/static_files.h"
 #include "services/common/log.h"
 #include "storage/db/auth.h"
 #include "storage/db/migrate.h"
@@ -38,7 +39,20 @@ Status Gateway::Init() {
   ingest_service_ = std::make_unique<IngestServiceImpl>(ingest_.get());
   admin_service_ = std::make_unique<AdminServiceImpl>(ingest_.get());
 
+  UserAuthOptions ao;
+  ao.ttl_s = options_.auth_cache_ttl_s;
+  ao.conninfo = options_.database_url;
+  user_auth_ = std::make_unique<UserAuthenticator>(pool_.get(), ao);
+  user_auth_->Start();
+  query_api_ = std::make_unique<QueryApi>(pool_.get(), user_auth_.get(), options_.query);
+  query_service_ = std::make_unique<QueryServiceImpl>(query_api_.get());
+
   http_ = std::make_unique<HttpApi>(ingest_.get(), gateway_metrics_.get());
+  http_->AddRoutes([this](httplib::Server& server) {
+    AddQueryRoutes(server, query_api_.get(), gateway_metrics_.get());
+    AddStaticRoutes(server, options_.web_root.empty() ? DefaultWebRoot()
+                                                       : std::filesystem::path(options_.web_root));
+  });
   AMBULO_ASSIGN_OR_RETURN(int http_port, http_->Bind(options_.host, options_.http_port));
 
   services::ServerOptions so;
@@ -52,6 +66,7 @@ Status Gateway::Init() {
   grpc_ = std::make_unique<services::GrpcServer>(so, metrics_.get());
   grpc_->AddService(ingest_service_.get(), "ambulo.v1.IngestService");
   grpc_->AddService(admin_service_.get(), "ambulo.v1.AdminService");
+  grpc_->AddService(query_service_.get(), "ambulo.v1.QueryService");
   grpc_->AddPortFileEntry("http", http_port);
   AMBULO_ASSIGN_OR_RETURN(grpc_port_, grpc_->Start());
   http_->Start();
@@ -96,6 +111,7 @@ void Gateway::Shutdown() {
   if (http_) http_->Stop();
   if (grpc_) grpc_->Shutdown();
   if (poller_.joinable()) poller_.join();
+  if (user_auth_) user_auth_->Stop();
 }
 
 Gateway::~Gateway() { Shutdown(); }

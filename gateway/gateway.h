@@ -1,6 +1,7 @@
 // The whole gateway process minus flag parsing: migrations, the connection pool, the admin token,
-// metrics, the gRPC server (IngestService, AdminService, health, reflection) and the HTTP API,
-// plus a background thread that refreshes the queue depth gauge. main.cc parses flags into
+// metrics, the gRPC server (IngestService, AdminService, QueryService, health, reflection) and the
+// HTTP API (ingest, the query API as JSON, the dashboard's static files), plus a background
+// thread that refreshes the queue depth gauge. main.cc parses flags into
 // GatewayOptions and calls Run(); tests start a Gateway in-process on port 0.
 //
 // Thread-safety: Start/Shutdown from one thread; the servers handle requests concurrently.
@@ -17,6 +18,9 @@
 #include "gateway/grpc_services.h"
 #include "gateway/http_api.h"
 #include "gateway/ingest.h"
+#include "gateway/query_api.h"
+#include "gateway/query_auth.h"
+#include "gateway/query_service.h"
 #include "motion/core/status.h"
 #include "services/common/metrics.h"
 #include "services/common/server.h"
@@ -36,6 +40,9 @@ struct GatewayOptions {
   bool migrate = true;        // apply migrations at start
   double queue_poll_s = 5.0;  // queue depth gauge refresh period
   IngestOptions ingest;
+  QueryOptions query;
+  double auth_cache_ttl_s = 10.0;  // user token lookups cached this long (0 = no cache)
+  std::string web_root;       // dashboard files; empty = <binary dir>/../web
 };
 
 class Gateway {
@@ -48,6 +55,7 @@ class Gateway {
   int metrics_port() const { return metrics_->port(); }
   Ingest& ingest() { return *ingest_; }
   storage::db::Pool& pool() { return *pool_; }
+  UserAuthenticator& user_auth() { return *user_auth_; }
 
   // Blocks until SIGINT/SIGTERM, then shuts down.
   void WaitForShutdownSignal();
@@ -66,6 +74,9 @@ class Gateway {
   std::unique_ptr<Ingest> ingest_;
   std::unique_ptr<IngestServiceImpl> ingest_service_;
   std::unique_ptr<AdminServiceImpl> admin_service_;
+  std::unique_ptr<UserAuthenticator> user_auth_;
+  std::unique_ptr<QueryApi> query_api_;
+  std::unique_ptr<QueryServiceImpl> query_service_;
   std::unique_ptr<services::GrpcServer> grpc_;
   std::unique_ptr<HttpApi> http_;
   int grpc_port_ = 0;

@@ -12,7 +12,7 @@ int main(int argc, char** argv) {
   namespace services = ambulo::services;
   GatewayOptions o;
   std::string log_level = "info";
-  CLI::App app{"ambulo-gateway: durable, idempotent ingest (gRPC + HTTP)"};
+  CLI::App app{"ambulo-gateway: durable, idempotent ingest, the query API and the dashboard (gRPC + HTTP)"};
   app.add_option("--host", o.host, "listen address")->capture_default_str();
   app.add_option("--port", o.grpc_port, "gRPC port (0 = any)")->capture_default_str();
   app.add_option("--http-port", o.http_port, "HTTP port (0 = any)")->capture_default_str();
@@ -27,6 +27,12 @@ int main(int argc, char** argv) {
                  "largest chunk in rows (IMU frames)")->capture_default_str();
   app.add_option("--rate-limit", o.ingest.rate_limit, "requests/s per device (0 = unlimited)")
       ->capture_default_str();
+  app.add_option("--query-rate-limit", o.query.rate_limit,
+                 "query requests/s per user (0 = unlimited)")->capture_default_str();
+  app.add_option("--auth-cache-ttl", o.auth_cache_ttl_s,
+                 "seconds a user token lookup is cached (0 = no cache)")->capture_default_str();
+  app.add_option("--web-root", o.web_root,
+                 "dashboard files (default <binary dir>/../web)");
   app.add_option("--pool-size", o.pool_size, "database connections")->capture_default_str();
   app.add_option("--log-level", log_level, "debug | info | warn | error")->capture_default_str();
   services::BindEnvironment(app);

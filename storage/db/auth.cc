@@ -228,6 +228,40 @@ StatusOr<UserIdentity> AuthenticateUser(Connection& conn, std::string_view token
   return id;
 }
 
+Status DisableUser(Connection& conn, std::int64_t user_id) {
+  AMBULO_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(conn));
+  AMBULO_ASSIGN_OR_RETURN(
+      Result r, conn.Prepared("auth_disable_user",
+                              "UPDATE users SET disabled_at = COALESCE(disabled_at, now()) "
+                              "WHERE user_id = $1",
+                              Params().Int8(user_id)));
+  if (r.affected() == 0) return motion::NotFound("unknown user " + std::to_string(user_id));
+  AMBULO_RETURN_IF_ERROR(conn.Prepared("auth_notify_changed", "SELECT pg_notify($1::text, $2::text)",
+                                       Params().Text(kAuthChangedChannel)
+                                           .Text(std::to_string(user_id)))
+                             .status());
+  return tx.Commit();
+}
+
+Status GrantStudy(Connection& conn, std::int64_t user_id, std::string_view study_id) {
+  AMBULO_ASSIGN_OR_RETURN(Transaction tx, Transaction::Begin(conn));
+  AMBULO_RETURN_IF_ERROR(EnsureStudy(conn, study_id));
+  Status s = conn.Prepared("auth_user_study",
+                           "INSERT INTO user_studies (user_id, study_id) VALUES ($1, $2::text) "
+                           "ON CONFLICT DO NOTHING",
+                           Params().Int8(user_id).Text(study_id))
+                 .status();
+  if (s.code() == StatusCode::kFailedPrecondition) {
+    return motion::NotFound("unknown user " + std::to_string(user_id));
+  }
+  AMBULO_RETURN_IF_ERROR(s);
+  AMBULO_RETURN_IF_ERROR(conn.Prepared("auth_notify_changed", "SELECT pg_notify($1::text, $2::text)",
+                                       Params().Text(kAuthChangedChannel)
+                                           .Text(std::to_string(user_id)))
+                             .status());
+  return tx.Commit();
+}
+
 StatusOr<UserIdentity> EnsureAdminToken(Connection& conn, const std::filesystem::path& token_file,
                                         std::string_view name) {
   auto authenticate_file = [&]() -> StatusOr<UserIdentity> {

@@ -86,6 +86,15 @@ struct UserIdentity {
 // UNAUTHENTICATED if the token is unknown or the user was disabled.
 motion::StatusOr<UserIdentity> AuthenticateUser(Connection& conn, std::string_view token);
 
+// Sets disabled_at (idempotent) and sends NOTIFY on kAuthChangedChannel with the user id, so
+// processes that cache token lookups drop the user's entries when the transaction commits.
+// NOT_FOUND for an unknown user.
+inline constexpr std::string_view kAuthChangedChannel = "ambulo_auth_changed";
+motion::Status DisableUser(Connection& conn, std::int64_t user_id);
+
+// Gives the user access to the study (created if missing). NOT_FOUND for an unknown user.
+motion::Status GrantStudy(Connection& conn, std::int64_t user_id, std::string_view study_id);
+
 // For the gateway's --admin-token-file. If `token_file` does not exist: creates an admin user
 // named `name` and writes its plain token (one line) to the file, created with mode 0600
 // (O_EXCL, so two processes racing do not both write). If it exists: reads the token and

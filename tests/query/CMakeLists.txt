@@ -1,0 +1,13 @@
+# Query API tests: a real throwaway PostgreSQL, the in-process gateway (gRPC on port 0 and the real
+# HTTP listener), results seeded with SQL as the pipeline contract writes them.
+add_executable(query_test query_test.cc)
+target_link_libraries(query_test PRIVATE
+  ambulo_gateway_lib ambulo_db ambulo_proto ambulo_runtime
+  PkgConfig::HTTPLIB GTest::gtest_main)
+ambulo_target_warnings(query_test)
+gtest_discover_tests(query_test PROPERTIES LABELS "postgres" DISCOVERY_TIMEOUT 30)
+
+add_executable(query_unit_test query_unit_test.cc)
+target_link_libraries(query_unit_test PRIVATE ambulo_gateway_lib ambulo_db GTest::gtest_main)
+ambulo_target_warnings(query_unit_test)
+gtest_discover_tests(query_unit_test)
