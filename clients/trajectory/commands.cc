@@ -1,6 +1,7 @@
 #include "clients/trajectory/commands.h"
 
 #include <algorithm>
+#include <cmath>
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -16,7 +17,9 @@
 
 #include "clients/trajectory/datasets.h"
 #include "motion/orientation/estimate.h"
+#include "motion/sim/hand_sim.h"
 #include "motion/trajectory/dead_reckoning.h"
+#include "motion/trajectory/hand_fusion.h"
 #include "storage/format/session_dir.h"
 
 namespace ambulo::cli::trajectory {
@@ -356,34 +359,110 @@ struct TrajectoryFlags {
   double window_s = mt::ZuptParams{}.window_s;
   double max_gap_s = mt::ReconstructOptions{}.max_gap_s;
   double rest_window_s = mt::ReconstructOptions{}.initial_rest_window_s;
+  std::vector<CLI::Option*> given;
+  CLI::Option* o_method = nullptr;
+  CLI::Option* o_zupt = nullptr;
+  CLI::Option* o_acc = nullptr;
+  CLI::Option* o_gyro = nullptr;
+  CLI::Option* o_shoe = nullptr;
+  CLI::Option* o_window = nullptr;
+  CLI::Option* o_gap = nullptr;
+  CLI::Option* o_rest = nullptr;
 
   void Add(CLI::App* cmd) {
-    cmd->add_option("--method", method, "drift | eskf | eskf-rts")->capture_default_str();
-    cmd->add_option("--zupt", zupt, "zero-velocity detector: acc | gyro | shoe")
+    o_method = cmd->add_option("--method", method, "drift | eskf | eskf-rts")->capture_default_str();
+    o_zupt = cmd->add_option("--zupt", zupt, "zero-velocity detector: acc | gyro | shoe")
         ->capture_default_str();
-    cmd->add_option("--acc-threshold", acc_threshold, "acc detector threshold (m/s²)")
+    o_acc = cmd->add_option("--acc-threshold", acc_threshold, "acc detector threshold (m/s²)")
         ->capture_default_str();
-    cmd->add_option("--gyro-threshold", gyro_threshold, "gyro detector RMS threshold (rad/s)")
+    o_gyro = cmd->add_option("--gyro-threshold", gyro_threshold, "gyro detector RMS threshold (rad/s)")
         ->capture_default_str();
-    cmd->add_option("--shoe-threshold", shoe_threshold, "SHOE test statistic threshold")
+    o_shoe = cmd->add_option("--shoe-threshold", shoe_threshold, "SHOE test statistic threshold")
         ->capture_default_str();
-    cmd->add_option("--window", window_s, "detector window (s)")->capture_default_str();
-    cmd->add_option("--max-gap", max_gap_s, "largest allowed gap between samples (s)")
+    o_window = cmd->add_option("--window", window_s, "detector window (s)")->capture_default_str();
+    o_gap = cmd->add_option("--max-gap", max_gap_s, "largest allowed gap between samples (s)")
         ->capture_default_str();
-    cmd->add_option("--initial-rest-window", rest_window_s,
+    o_rest = cmd->add_option("--initial-rest-window", rest_window_s,
                     "a rest must start within this many seconds (0: no check)")
         ->capture_default_str();
   }
-  mt::ReconstructOptions Options() const {
-    mt::ReconstructOptions o;
-    o.method = OrFail(mt::ParseReconstructMethod(method));
-    o.zupt.detector = OrFail(mt::ParseZuptDetector(zupt));
-    o.zupt.acc_threshold_m_s2 = acc_threshold;
-    o.zupt.gyro_threshold_rad_s = gyro_threshold;
-    o.zupt.shoe_threshold = shoe_threshold;
-    o.zupt.window_s = window_s;
-    o.max_gap_s = max_gap_s;
-    o.initial_rest_window_s = rest_window_s;
+  // The flags given on the command line applied over `base` (the foot defaults, or the wrist
+  // defaults of hand fusion).
+  mt::ReconstructOptions Options(mt::ReconstructOptions o = {}) const {
+    auto set = [](const CLI::Option* opt) { return opt != nullptr && opt->count() > 0; };
+    o.method = OrFail(mt::ParseReconstructMethod(set(o_method) ? method : std::string(mt::ReconstructMethodName(o.method))));
+    if (set(o_zupt)) o.zupt.detector = OrFail(mt::ParseZuptDetector(zupt));
+    if (set(o_acc)) o.zupt.acc_threshold_m_s2 = acc_threshold;
+    if (set(o_gyro)) o.zupt.gyro_threshold_rad_s = gyro_threshold;
+    if (set(o_shoe)) o.zupt.shoe_threshold = shoe_threshold;
+    if (set(o_window)) o.zupt.window_s = window_s;
+    if (set(o_gap)) o.max_gap_s = max_gap_s;
+    if (set(o_rest)) o.initial_rest_window_s = rest_window_s;
+    return o;
+  }
+};
+
+// Hand-tracker fusion flags of `reconstruct --fuse hand` (thesis ch. 5).
+struct FusionFlags {
+  std::string fuse;
+  std::string mode = "kalman";
+  double clock_offset_s = 0.0;
+  CLI::Option* o_offset = nullptr;
+  double max_clock_offset_s = mt::ClockSyncParams{}.max_offset_s;
+  std::vector<double> training;
+  std::string pattern = "square";
+  double pattern_side_m = 0.2;
+  double pattern_height_m = 0.12;
+  double alpha = -1.0;
+
+  void Add(CLI::App* cmd) {
+    cmd->add_option("--fuse", fuse, "fuse with a tracker: hand (hand.csv)")
+        ->check(CLI::IsMember({"hand"}));
+    cmd->add_option("--fusion", mode, "kalman (default) | thesis (Eq. 5.1/5.2)")
+        ->capture_default_str();
+    o_offset = cmd->add_option("--clock-offset", clock_offset_s,
+                               "known t_imu - t_tracker (s); default: from the tap signature");
+    cmd->add_option("--max-clock-offset", max_clock_offset_s, "search range of the offset (s)")
+        ->capture_default_str();
+    cmd->add_option("--training", training,
+                    "training segment START,END on the IMU clock (default: the labels.csv "
+                    "'training' interval, else the first 30 s)")
+        ->delimiter(',')->expected(2);
+    cmd->add_option("--pattern", pattern,
+                    "ground truth of the training segment for the thesis α search: square | "
+                    "triangle | none (smoothed tracker)")
+        ->check(CLI::IsMember({"square", "triangle", "none"}))->capture_default_str();
+    cmd->add_option("--pattern-side", pattern_side_m, "pattern side (m)")->capture_default_str();
+    cmd->add_option("--pattern-height", pattern_height_m, "pattern height along tracker up (m)")
+        ->capture_default_str();
+    cmd->add_option("--alpha", alpha, "fixed α in [0, 1] for --fusion thesis (default: search)");
+  }
+  mt::FusionOptions Options(const motion::Session& s, const TrajectoryFlags& tf) const {
+    mt::FusionOptions o;
+    o.mode = OrFail(mt::ParseFusionMode(mode));
+    o.imu = tf.Options(mt::WristReconstructOptions());
+    o.tracker_up = Eigen::Vector3d(s.meta.hand_tracker_up[0], s.meta.hand_tracker_up[1],
+                                   s.meta.hand_tracker_up[2]);
+    o.sync.max_offset_s = max_clock_offset_s;
+    if (o_offset != nullptr && o_offset->count() > 0) {
+      o.fixed_offset = true;
+      o.fixed_offset_s = clock_offset_s;
+    }
+    if (training.size() == 2) {
+      o.training_start_s = training[0];
+      o.training_end_s = training[1];
+    } else {
+      for (const motion::Label& l : s.labels) {
+        if (l.activity == "training") {
+          o.training_start_s = l.start;
+          o.training_end_s = l.end;
+          break;
+        }
+      }
+    }
+    if (pattern == "square") o.training_pattern = mt::SquarePattern(pattern_side_m, pattern_height_m, o.tracker_up);
+    if (pattern == "triangle") o.training_pattern = mt::TrianglePattern(pattern_side_m, pattern_height_m, o.tracker_up);
+    o.fixed_alpha = alpha;
     return o;
   }
 };
@@ -399,6 +478,44 @@ json TrajectoryJson(const mt::Trajectory& tr) {
               {"moving_periods", tr.moving_periods}};
 }
 
+void WriteTrajectoryCsv(const std::string& file, const std::vector<double>& t,
+                        const std::vector<Eigen::Vector3d>& p) {
+  std::ofstream f(file, std::ios::trunc);
+  if (!f) Fail(motion::NotFound("cannot write " + file));
+  f << "t,x,y,z\n";
+  char buf[160];
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    std::snprintf(buf, sizeof(buf), "%.17g,%.9g,%.9g,%.9g\n", t[i], p[i].x(), p[i].y(), p[i].z());
+    f << buf;
+  }
+  if (!f) Fail(motion::Internal("write failed: " + file));
+}
+
+json FusedJson(const mt::FusedTrajectory& f) {
+  const Eigen::Vector3d& fp = f.final_position_m;
+  json j{{"method", std::string(mt::FusionModeName(f.mode))},
+         {"imu_method", std::string(mt::ReconstructMethodName(f.imu.method))},
+         {"frame", "tracker"},
+         {"frames", f.t.size()},
+         {"final_position_m", {fp.x(), fp.y(), fp.z()}},
+         {"distance_m", f.distance_m},
+         {"stationary_fraction", f.imu.stationary_fraction},
+         {"clock_offset_s", f.sync.offset_s},
+         {"clock_offset_estimated", f.sync.estimated},
+         {"registration_residual_m", f.registration.residual_rms_m},
+         {"registration_pairs", f.registration.pairs},
+         {"tracker_usable_fraction", f.usable_fraction},
+         {"rejected_glitches", f.rejected_glitches}};
+  if (f.sync.estimated) {
+    j["clock_sync"] = {{"start_offset_s", std::isfinite(f.sync.start_offset_s) ? json(f.sync.start_offset_s) : json()},
+                       {"end_offset_s", std::isfinite(f.sync.end_offset_s) ? json(f.sync.end_offset_s) : json()},
+                       {"start_correlation", f.sync.start_correlation},
+                       {"end_correlation", f.sync.end_correlation}};
+  }
+  if (f.mode == mt::FusionMode::kThesis) j["alpha"] = f.alpha;
+  return j;
+}
+
 void AddReconstruct(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("reconstruct", "dead-reckon the path of one IMU");
   auto session = std::make_shared<std::string>();
@@ -407,28 +524,31 @@ void AddReconstruct(CLI::App& app) {
   auto json_file = std::make_shared<std::string>();
   auto as_json = std::make_shared<bool>(false);
   auto flags = std::make_shared<TrajectoryFlags>();
+  auto fusion = std::make_shared<FusionFlags>();
   cmd->add_option("session", *session, "session directory")->required();
   cmd->add_option("--sensor", *sensor, "IMU id (optional when the session has one IMU)");
-  cmd->add_option("--out", *out, "output CSV t,x,y,z (m, z-up world, origin at the first sample)");
+  cmd->add_option("--out", *out, "output CSV t,x,y,z (m; z-up world, origin at the first "
+                                 "sample; the tracker frame with --fuse)");
   cmd->add_flag("--json", *as_json, "print the JSON summary on stdout");
   cmd->add_option("--json-file", *json_file, "write the JSON summary to this file");
   flags->Add(cmd);
+  fusion->Add(cmd);
   cmd->callback([=] {
     const motion::Session s = OrFail(storage::format::ReadSessionDir(*session));
     const motion::ImuStream& imu = FindImuOrFail(s, *sensor);
-    const mt::Trajectory tr = OrFail(mt::Reconstruct(imu, flags->Options()));
-    if (!out->empty()) {
-      std::ofstream f(*out, std::ios::trunc);
-      if (!f) Fail(motion::NotFound("cannot write " + *out));
-      f << "t,x,y,z\n";
-      char buf[160];
-      for (std::size_t i = 0; i < tr.t.size(); ++i) {
-        const Eigen::Vector3d& p = tr.position_m[i];
-        std::snprintf(buf, sizeof(buf), "%.17g,%.9g,%.9g,%.9g\n", tr.t[i], p.x(), p.y(), p.z());
-        f << buf;
-      }
-      if (!f) Fail(motion::Internal("write failed: " + *out));
+    if (!fusion->fuse.empty()) {
+      if (s.hand.empty()) Fail(motion::FailedPrecondition(*session + ": --fuse hand needs hand.csv"));
+      const mt::FusedTrajectory f = OrFail(mt::FuseHand(imu, s.hand, fusion->Options(s, *flags)));
+      if (!out->empty()) WriteTrajectoryCsv(*out, f.t, f.position_m);
+      json j = FusedJson(f);
+      j["sensor"] = imu.sensor_id;
+      if (*as_json || !json_file->empty()) EmitJson(j, *json_file);
+      std::cerr << "fused " << f.t.size() << " frames; clock offset " << f.sync.offset_s
+                << " s, registration residual " << f.registration.residual_rms_m << " m\n";
+      return;
     }
+    const mt::Trajectory tr = OrFail(mt::Reconstruct(imu, flags->Options()));
+    if (!out->empty()) WriteTrajectoryCsv(*out, tr.t, tr.position_m);
     json j = TrajectoryJson(tr);
     j["sensor"] = imu.sensor_id;
     if (*as_json || !json_file->empty()) EmitJson(j, *json_file);
@@ -483,6 +603,207 @@ void AddEvalTrajectory(CLI::App& app) {
   });
 }
 
+
+// ---- chapter-5 simulator and its evaluation ----------------------------------------------------
+
+struct TaskSpec {
+  const char* name;
+  motion::sim::DrawShape shape;
+  bool fast;
+  double anchor_imu_cm, anchor_leap_cm, anchor_cf_cm;  // thesis Table 5.1
+};
+constexpr TaskSpec kTasks[] = {
+    {"square", motion::sim::DrawShape::kSquare, false, 2.24, 2.56, 2.54},
+    {"square_fast", motion::sim::DrawShape::kSquare, true, 83.71, 2.91, 2.85},
+    {"triangle", motion::sim::DrawShape::kTriangle, false, 1.21, 1.45, 1.39},
+    // Table 5.1 labels its last row "Square (fast)" again; by the text it is the fast triangle.
+    {"triangle_fast", motion::sim::DrawShape::kTriangle, true, 1159.29, 3.76, 4.32},
+};
+
+mt::FusionOptions SimFusionOptions(const motion::sim::HandSimulation& sim, mt::FusionMode mode) {
+  mt::FusionOptions o;
+  o.mode = mode;
+  o.training_start_s = sim.training_start_s;
+  o.training_end_s = sim.training_end_s;
+  o.training_pattern = sim.training_pattern;  // the square marked on the box (thesis)
+  return o;
+}
+
+// RMS over the task of the distance to the ideal shape (the thesis's "difference between the
+// reconstructed patterns and the ground truth") and of the distance to the true position.
+std::pair<double, double> TaskRmse(const motion::sim::HandSimulation& sim,
+                                   const std::vector<double>& t,
+                                   const std::vector<Eigen::Vector3d>& p) {
+  double a = 0, b = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (t[i] < sim.task_start_s || t[i] > sim.task_end_s) continue;
+    const double d = mt::DistanceToPattern(p[i], sim.pattern);
+    a += d * d;
+    b += (p[i] - sim.truth_m[i]).squaredNorm();
+    ++n;
+  }
+  if (n == 0) return {0.0, 0.0};
+  return {std::sqrt(a / static_cast<double>(n)), std::sqrt(b / static_cast<double>(n))};
+}
+
+void AddSimulateHand(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand(
+      "simulate-hand", "write one simulated chapter-5 session (wrist IMU + hand tracker)");
+  auto out = std::make_shared<std::string>();
+  auto p = std::make_shared<motion::sim::HandSimParams>();
+  auto shape = std::make_shared<std::string>("square");
+  auto fast = std::make_shared<bool>(false);
+  auto seed = std::make_shared<std::uint64_t>(1);
+  cmd->add_option("out", *out, "session directory to create")->required();
+  cmd->add_option("--shape", *shape, "square | triangle")
+      ->check(CLI::IsMember({"square", "triangle"}))->capture_default_str();
+  cmd->add_flag("--fast", *fast, "fast drawing (no corner pauses)");
+  cmd->add_option("--blocked", p->blocked_fraction, "fraction of the task with confidence 0")
+      ->capture_default_str();
+  cmd->add_option("--seed", *seed, "random seed")->capture_default_str();
+  cmd->add_option("--clock-offset", p->clock_offset_s, "t_imu - t_tracker (s); default: random");
+  cmd->add_option("--repetitions", p->repetitions, "drawings in the task")->capture_default_str();
+  cmd->callback([=] {
+    motion::sim::HandSimParams params = *p;
+    params.seed = *seed;
+    params.fast = *fast;
+    params.shape = *shape == "square" ? motion::sim::DrawShape::kSquare
+                                      : motion::sim::DrawShape::kTriangle;
+    const motion::sim::HandSimulation sim = OrFail(motion::sim::SimulateHandSession(params));
+    OrFail(storage::format::WriteSessionDir(sim.session, *out));
+    fs::create_directories(fs::path(*out) / "reference");
+    std::ofstream f(fs::path(*out) / "reference" / "hand_truth.csv", std::ios::trunc);
+    f << "t,x,y,z\n";
+    char buf[160];
+    const auto& imu = sim.session.imus.front();
+    for (std::size_t i = 0; i < imu.t.size(); ++i) {
+      const Eigen::Vector3d& x = sim.truth_m[i];
+      std::snprintf(buf, sizeof(buf), "%.17g,%.9g,%.9g,%.9g\n", imu.t[i], x.x(), x.y(), x.z());
+      f << buf;
+    }
+    if (!f) Fail(motion::Internal("cannot write reference/hand_truth.csv"));
+    EmitJson(json{{"dir", *out},
+                  {"clock_offset_s", sim.clock_offset_s},
+                  {"training_s", {sim.training_start_s, sim.training_end_s}},
+                  {"task_s", {sim.task_start_s, sim.task_end_s}},
+                  {"blocked_fraction", sim.blocked_fraction},
+                  {"imu_frames", imu.t.size()},
+                  {"tracker_frames", sim.session.hand.size()}},
+             "");
+  });
+}
+
+void AddEvalFusion(CLI::App& app) {
+  CLI::App* eval = Parent(app, "eval", "evaluate against a dataset's ground truth");
+  CLI::App* cmd = eval->add_subcommand(
+      "fusion", "chapter-5 simulator: Table 5.1 and Fig. 5.11 (blocking 0-90 %) for IMU, "
+                "tracker, thesis complementary filter and Kalman fusion");
+  auto seeds = std::make_shared<int>(3);
+  auto json_file = std::make_shared<std::string>();
+  auto repetitions = std::make_shared<int>(10);
+  auto max_blocked = std::make_shared<int>(90);
+  cmd->add_option("--seeds", *seeds, "simulated sessions per task and blocking level")
+      ->capture_default_str();
+  cmd->add_option("--repetitions", *repetitions, "drawings per task")->capture_default_str();
+  cmd->add_option("--max-blocked", *max_blocked, "largest blocking level in % (steps of 10)")
+      ->capture_default_str();
+  auto json_flag = std::make_shared<bool>(true);
+  cmd->add_flag("--json", *json_flag, "(the report is always JSON)");
+  cmd->add_option("--json-file", *json_file, "write the JSON report to this file");
+  cmd->callback([=] {
+    const char* methods[] = {"imu", "tracker", "thesis", "kalman"};
+    json table = json::array();
+    json figure = json::array();
+    std::map<int, std::map<std::string, std::pair<double, double>>> level_sums;  // pattern, traj
+    bool goals_table = true, goals_40 = true;
+    double worst_offset_error = 0.0, worst_residual = 0.0;
+    for (const TaskSpec& task : kTasks) {
+      json levels = json::array();
+      for (int b = 0; b <= *max_blocked; b += 10) {
+        std::map<std::string, std::pair<double, double>> sums;
+        double alpha_sum = 0.0;
+        for (int seed = 1; seed <= *seeds; ++seed) {
+          motion::sim::HandSimParams p;
+          p.seed = static_cast<std::uint64_t>(seed);
+          p.shape = task.shape;
+          p.fast = task.fast;
+          p.repetitions = *repetitions;
+          p.blocked_fraction = b / 100.0;
+          const motion::sim::HandSimulation sim = OrFail(motion::sim::SimulateHandSession(p));
+          const motion::ImuStream& imu = sim.session.imus.front();
+          const mt::FusedTrajectory k = OrFail(
+              mt::FuseHand(imu, sim.session.hand, SimFusionOptions(sim, mt::FusionMode::kKalman)));
+          const mt::FusedTrajectory th = OrFail(
+              mt::FuseHand(imu, sim.session.hand, SimFusionOptions(sim, mt::FusionMode::kThesis)));
+          worst_offset_error = std::max(worst_offset_error, std::abs(k.sync.offset_s - sim.clock_offset_s));
+          worst_residual = std::max(worst_residual, k.registration.residual_rms_m);
+          alpha_sum += th.alpha;
+          const std::vector<Eigen::Vector3d> tracker = mt::TrackerOnly(k.tracker, 0.1);
+          const std::pair<double, double> r[] = {TaskRmse(sim, k.t, k.imu_in_tracker_m),
+                                                 TaskRmse(sim, k.t, tracker),
+                                                 TaskRmse(sim, th.t, th.position_m),
+                                                 TaskRmse(sim, k.t, k.position_m)};
+          for (int m = 0; m < 4; ++m) {
+            sums[methods[m]].first += r[m].first / *seeds;
+            sums[methods[m]].second += r[m].second / *seeds;
+          }
+        }
+        json row{{"blocked_percent", b}, {"thesis_alpha_mean", alpha_sum / *seeds}};
+        for (const char* m : methods) {
+          row[m] = {{"pattern_rmse_cm", 100 * sums[m].first},
+                    {"trajectory_rmse_cm", 100 * sums[m].second}};
+          level_sums[b][m].first += sums[m].first / 4.0;
+          level_sums[b][m].second += sums[m].second / 4.0;
+        }
+        std::fprintf(stderr,
+                     "%-14s blocked %2d%%  pattern / trajectory RMSE cm: imu %7.2f/%7.2f  "
+                     "tracker %5.2f/%5.2f  thesis %5.2f/%5.2f  kalman %5.2f/%5.2f\n",
+                     task.name, b, 100 * sums["imu"].first, 100 * sums["imu"].second,
+                     100 * sums["tracker"].first, 100 * sums["tracker"].second,
+                     100 * sums["thesis"].first, 100 * sums["thesis"].second,
+                     100 * sums["kalman"].first, 100 * sums["kalman"].second);
+        if (b == 0) {
+          const bool below = 100 * sums["kalman"].first < task.anchor_cf_cm &&
+                             100 * sums["kalman"].second < task.anchor_cf_cm;
+          goals_table = goals_table && below;
+          table.push_back({{"task", task.name},
+                           {"thesis_table_5_1_cm", {{"imu", task.anchor_imu_cm},
+                                                    {"leap", task.anchor_leap_cm},
+                                                    {"complementary", task.anchor_cf_cm}}},
+                           {"ours", row},
+                           {"kalman_below_thesis", below}});
+        }
+        if (b == 40) {
+          goals_40 = goals_40 && sums["kalman"].second <= 0.02 && sums["kalman"].first <= 0.02;
+        }
+        levels.push_back(row);
+      }
+      figure.push_back({{"task", task.name}, {"levels", levels}});
+    }
+    json mean_levels = json::array();
+    for (const auto& [b, m] : level_sums) {
+      json row{{"blocked_percent", b}};
+      for (const auto& [name, v] : m) {
+        row[name] = {{"pattern_rmse_cm", 100 * v.first}, {"trajectory_rmse_cm", 100 * v.second}};
+      }
+      mean_levels.push_back(row);
+    }
+    EmitJson(json{{"dataset", "chapter-5 simulator (motion/sim/hand_sim.h)"},
+                  {"seeds", *seeds},
+                  {"metric", "RMSE over the task in cm: pattern = distance to the ideal shape "
+                             "(thesis), trajectory = distance to the true position"},
+                  {"table_5_1", table},
+                  {"figure_5_11_per_task", figure},
+                  {"figure_5_11_mean_over_tasks", mean_levels},
+                  {"worst_clock_offset_error_s", worst_offset_error},
+                  {"worst_registration_residual_m", worst_residual},
+                  {"goal_kalman_below_table_5_1", goals_table},
+                  {"goal_kalman_at_most_2cm_at_40_percent", goals_40}},
+             *json_file);
+  });
+}
+
 }  // namespace
 
 void RegisterTrajectoryCommands(CLI::App& app) {
@@ -492,6 +813,8 @@ void RegisterTrajectoryCommands(CLI::App& app) {
   AddEvalOrientation(app);
   AddReconstruct(app);
   AddEvalTrajectory(app);
+  AddSimulateHand(app);
+  AddEvalFusion(app);
 }
 
 }  // namespace ambulo::cli::trajectory

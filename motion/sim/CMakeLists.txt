@@ -1,4 +1,6 @@
-# Synthetic session generator (pure: no files, clocks or threads).
+# Synthetic session generator and the chapter-5 hand-tracker experiment (pure: no files,
+# clocks or threads).
 target_sources(ambulo_motion PRIVATE
+  hand_sim.cc
   simulator.cc
 )

@@ -1,5 +1,7 @@
-# Dead reckoning: zero-velocity detection, drift removal, ESKF + RTS smoother (issue 6).
+# Dead reckoning: zero-velocity detection, drift removal, ESKF + RTS smoother; hand-tracker
+# fusion (thesis ch. 5) (issue 6).
 target_sources(ambulo_motion PRIVATE
   dead_reckoning.cc
+  hand_fusion.cc
   zero_velocity.cc
 )

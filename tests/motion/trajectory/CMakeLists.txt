@@ -1,6 +1,7 @@
 # Orientation and dead-reckoning tests (issue 6).
 add_executable(trajectory_test
   dead_reckoning_test.cc
+  hand_fusion_test.cc
   orientation_test.cc
 )
 target_link_libraries(trajectory_test PRIVATE ambulo_motion GTest::gtest_main)
