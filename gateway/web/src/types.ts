@@ -31,6 +31,10 @@ export interface DailySummary {
   timezone?: string;
   minutes?: ActivityMinutes[];
   modelVersion?: string;
+  recordedMinutes?: number;
+  contextMinutes?: Record<string, number>;
+  sessions?: number;
+  longestImmobileS?: number;
 }
 
 export interface Alert {
@@ -39,8 +43,12 @@ export interface Alert {
   kind?: string;
   state?: string;
   evidence?: TimeRange;
-  detail?: string;
+  detail?: string; // the alert's detail object as JSON text
   timezone?: string;
+  message?: string; // detail.message
+  atUnixUs?: Int64;
+  severity?: string; // "info" | "warning" | "critical"
+  sessionId?: string;
 }
 
 export interface PatientOverview {
@@ -117,6 +125,9 @@ export interface TrajectorySummary {
   finalPositionM?: number[];
   distanceM?: number;
   xyzM?: number[];
+  stationaryFraction?: number;
+  startUnixUs?: Int64;
+  endUnixUs?: Int64;
 }
 
 export interface SessionDetail {
@@ -130,6 +141,8 @@ export interface SessionDetail {
   quality?: StreamQuality[];
   calibrations?: Calibration[];
   trajectories?: TrajectorySummary[];
+  sessionState?: string; // sessions.state: "receiving" | "complete"
+  jobState?: string; // latest process_session job: "queued" | "running" | "done" | "failed"
 }
 
 // GET /v1/whoami

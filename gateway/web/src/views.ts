@@ -55,6 +55,21 @@ function usToMs(us: unknown): number {
   return toUs(us as string | number | undefined) / 1000;
 }
 
+// The alert's human-readable message: the message field, else detail.message, else the detail.
+function alertMessage(a: Alert): string {
+  if (a.message) return a.message;
+  const detail = a.detail ?? "";
+  try {
+    const parsed: unknown = JSON.parse(detail);
+    if (typeof parsed === "object" && parsed !== null && typeof (parsed as { message?: unknown }).message === "string") {
+      return (parsed as { message: string }).message;
+    }
+  } catch {
+    // not JSON: show it as it is
+  }
+  return detail;
+}
+
 function alertRows(alerts: Alert[], withPatient: string | null): (Node | string)[][] {
   return alerts.map((a) => {
     const { zone } = zoneOf(a.timezone);
@@ -64,16 +79,22 @@ function alertRows(alerts: Alert[], withPatient: string | null): (Node | string)
     const lasting = start > 0 && end > start ? formatDuration((end - start) / 1000) : "—";
     const row: (Node | string)[] = [
       h("span", { class: `alert-kind kind-${a.kind ?? "unknown"}` }, a.kind ?? "unknown"),
+      a.severity ?? "—",
       a.state ?? "open",
       when,
       lasting,
-      a.detail ?? "",
+      alertMessage(a),
     ];
     if (withPatient !== null && a.patientId !== undefined) {
       row.unshift(link(href.patient(withPatient, a.patientId), a.patientId));
     }
     return row;
   });
+}
+
+// The processing state of a session: the latest job's state when the gateway sends it.
+function sessionStatus(d: SessionDetail): string {
+  return d.jobState || d.status || "unknown";
 }
 
 function minutesByActivity(summary: DailySummary | undefined): Map<string, number> {
@@ -238,7 +259,7 @@ export async function studyView(ctx: Context, study: string): Promise<View> {
       "alerts-h",
       alerts.length === 0
         ? h("p", { class: "empty" }, "No open alert.")
-        : table("Open alerts of the study", ["Patient", "Kind", "State", "Since", "Lasting", "Detail"], alertRows(alerts, study), "data alerts"),
+        : table("Open alerts of the study", ["Patient", "Kind", "Severity", "State", "Since", "Lasting", "Detail"], alertRows(alerts, study), "data alerts"),
     ),
   );
   return { title: `Study ${study}`, node };
@@ -411,7 +432,7 @@ export async function patientView(ctx: Context, study: string, patient: string, 
   const sessionRows = sessionIds.map((id, i) => {
     const d = details[i];
     const trajectories = d instanceof Error || d === undefined ? 0 : (d.trajectories ?? []).length;
-    const status = d === undefined ? "not loaded" : d instanceof Error ? `error: ${d.message}` : d.status ?? "unknown";
+    const status = d === undefined ? "not loaded" : d instanceof Error ? `error: ${d.message}` : sessionStatus(d);
     const times =
       d === undefined || d instanceof Error
         ? "—"
@@ -480,7 +501,7 @@ export async function patientView(ctx: Context, study: string, patient: string, 
       "palerts-h",
       alerts.length === 0
         ? h("p", { class: "empty" }, "No alert for this patient.")
-        : table("Alerts of the patient", ["Kind", "State", "Since", "Lasting", "Detail"], alertRows(alerts, null), "data alerts"),
+        : table("Alerts of the patient", ["Kind", "Severity", "State", "Since", "Lasting", "Detail"], alertRows(alerts, null), "data alerts"),
     ),
     section(
       `Sessions on ${day} (${sessionIds.length})`,
@@ -537,7 +558,7 @@ export async function sessionView(ctx: Context, study: string, patient: string, 
       "p",
       { class: "meta" },
       `${start > 0 ? formatLocal(start, zone) : "?"} – ${end > 0 ? formatClock(end, zone) : "?"} (${zone}) · status `,
-      h("strong", { class: `status status-${d.status ?? "unknown"}` }, d.status ?? "unknown"),
+      h("strong", { class: `status status-${sessionStatus(d)}` }, sessionStatus(d)),
     ),
     note === "" ? null : h("p", { class: "notice", role: "status" }, note),
     d.jobError ? h("p", { class: "error", role: "alert" }, `Processing error: ${d.jobError}`) : null,
