@@ -2,8 +2,8 @@
 # HTTP listener), results seeded with SQL as the pipeline contract writes them.
 add_executable(query_test query_test.cc)
 target_link_libraries(query_test PRIVATE
-  ambulo_gateway_lib ambulo_db ambulo_proto ambulo_runtime
-  PkgConfig::HTTPLIB GTest::gtest_main)
+  ambulo_gateway_lib ambulo_db ambulo_proto ambulo_runtime ambulo_cli_query
+  PkgConfig::HTTPLIB nlohmann_json::nlohmann_json GTest::gtest_main)
 ambulo_target_warnings(query_test)
 gtest_discover_tests(query_test PROPERTIES LABELS "postgres" DISCOVERY_TIMEOUT 30)
 

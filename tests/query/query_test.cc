@@ -15,13 +15,18 @@
 #include <map>
 #include <memory>
 #include <set>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include "ambulo/v1/query.grpc.pb.h"
+#include "clients/query/commands.h"
+#include "clients/query/query_client.h"
 #include "gateway/gateway.h"
 #include "storage/db/audit.h"
 #include "storage/db/auth.h"
@@ -804,6 +809,117 @@ TEST(QueryApi, MissingWebRootServesA404PageAndTheApiStillWorks) {
   auto who = c.Get("/v1/whoami", {{"Authorization", "Bearer " + env->clin1}});
   ASSERT_TRUE(who);
   EXPECT_EQ(who->status, 200);
+}
+
+// Runs `ambulo <args>` in-process with the query commands; returns stdout (exit code in *rc).
+std::string RunCli(std::vector<std::string> args, int* rc) {
+  CLI::App app{"ambulo"};
+  app.require_subcommand(1);
+  cli::query::RegisterQueryCommands(app);
+  std::vector<const char*> argv = {"ambulo"};
+  for (const auto& a : args) argv.push_back(a.c_str());
+  std::ostringstream out;
+  auto* old = std::cout.rdbuf(out.rdbuf());
+  *rc = 0;
+  try {
+    app.parse(static_cast<int>(argv.size()), argv.data());
+  } catch (const CLI::ParseError& e) {
+    *rc = e.get_exit_code();
+  }
+  std::cout.rdbuf(old);
+  return out.str();
+}
+
+TEST(QueryCli, QueryCommandsPrintTheApiResponseOverGrpcAndHttp) {
+  REQUIRE_GATEWAY();
+  const std::string grpc_addr = "127.0.0.1:" + std::to_string(env->gateway->grpc_port());
+  const std::string http_url = "http://127.0.0.1:" + std::to_string(env->gateway->http_port());
+  const std::vector<std::string> base = {"query", "timeline", "--patient", "P01",
+                                         "--from", "2026-12-01T16:00:00Z",
+                                         "--to", std::to_string(kT0 + 60 * kMinute),
+                                         "--token", env->clin1, "--json", "--all",
+                                         "--page-size", "5"};
+  int rc = -1;
+  auto with = [&](std::vector<std::string> extra) {
+    std::vector<std::string> a = base;
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  const std::string via_grpc = RunCli(with({"--gateway", grpc_addr}), &rc);
+  ASSERT_EQ(rc, 0);
+  const std::string via_http = RunCli(with({"--http", http_url}), &rc);
+  ASSERT_EQ(rc, 0);
+  v1::GetTimelineResponse a, b;
+  ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(via_grpc, &a).ok()) << via_grpc;
+  ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(via_http, &b).ok()) << via_http;
+  EXPECT_EQ(a.bouts_size(), 41);  // all pages merged
+  EXPECT_EQ(a.contexts_size(), 10);
+  EXPECT_TRUE(MessageDifferencer::Equals(a, b));
+  // The same as one direct call with a page large enough.
+  cli::query::Endpoint e{grpc_addr, "", env->clin1, 10.0};
+  v1::GetTimelineResponse direct;
+  ASSERT_TRUE(cli::query::Call(e, "GetTimeline", TimelineReq("P01", kT0, kT0 + 60 * kMinute, 100),
+                               &direct).ok());
+  EXPECT_TRUE(MessageDifferencer::Equals(a, direct));
+
+  // Errors come back with the server's code.
+  e.token = env->clin2;
+  v1::GetTimelineResponse denied;
+  EXPECT_EQ(cli::query::Call(e, "GetTimeline", TimelineReq("P01", kT0, kT0 + kMinute), &denied)
+                .code(),
+            motion::StatusCode::kPermissionDenied);
+  cli::query::Endpoint h{"", http_url, env->clin2, 10.0};
+  EXPECT_EQ(cli::query::Call(h, "GetTimeline", TimelineReq("P01", kT0, kT0 + kMinute), &denied)
+                .code(),
+            motion::StatusCode::kPermissionDenied);
+}
+
+TEST(QueryCli, UserStudyAndAuditCommandsWorkOnTheDatabase) {
+  REQUIRE_GATEWAY();
+  const std::string url = env->pg->ConnInfo();
+  int rc = -1;
+  RunCli({"study", "add", "S9", "--name", "Nine", "--database-url", url}, &rc);
+  ASSERT_EQ(rc, 0);
+  RunCli({"study", "enroll", "S9", "--patient", "P03", "--patient", "P04", "--database-url", url},
+         &rc);
+  ASSERT_EQ(rc, 0);
+  const std::string out = RunCli({"user", "add", "--name", "nurse", "--role", "clinician",
+                                  "--study", "S9", "--database-url", url, "--json"},
+                                 &rc);
+  ASSERT_EQ(rc, 0);
+  auto j = nlohmann::json::parse(out);
+  const std::string token = j.at("token");
+  ASSERT_EQ(token.size(), 64u);
+  const std::string http_url = "http://127.0.0.1:" + std::to_string(env->gateway->http_port());
+  const std::string pats = RunCli({"query", "patients", "--study", "S9", "--http", http_url,
+                                   "--token", token, "--json"},
+                                  &rc);
+  ASSERT_EQ(rc, 0);
+  v1::ListPatientsResponse lp;
+  ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(pats, &lp).ok()) << pats;
+  ASSERT_EQ(lp.patients_size(), 2);
+  EXPECT_EQ(lp.patients(0).patient_id(), "P03");
+
+  const std::string audit = RunCli({"audit", "--patient", "P04", "--since", "2026-01-01T00:00:00Z",
+                                    "--database-url", url, "--json"},
+                                   &rc);
+  ASSERT_EQ(rc, 0);
+  auto entries = nlohmann::json::parse(audit).at("entries");
+  ASSERT_FALSE(entries.empty());
+  EXPECT_EQ(entries.back().at("action"), "query.ListPatients");
+  EXPECT_EQ(entries.back().at("study_id"), "S9");
+  EXPECT_EQ(entries.back().at("actor"), "user:" + std::to_string(j.at("user_id").get<std::int64_t>()));
+
+  RunCli({"user", "add", "--name", "x", "--role", "boss", "--database-url", url}, &rc);
+  EXPECT_NE(rc, 0);
+}
+
+TEST(QueryCli, ParsesTimes) {
+  EXPECT_EQ(*cli::query::ParseTimeMicros("2026-12-01T16:00:00Z"), kT0);
+  EXPECT_EQ(*cli::query::ParseTimeMicros("2026-12-01T16:00:00.25Z"), kT0 + 250000);
+  EXPECT_EQ(*cli::query::ParseTimeMicros(std::to_string(kT0)), kT0);
+  EXPECT_FALSE(cli::query::ParseTimeMicros("2026-12-01 16:00").ok());
+  EXPECT_FALSE(cli::query::ParseTimeMicros("2026-12-01T16:00:00+01:00").ok());
 }
 
 }  // namespace

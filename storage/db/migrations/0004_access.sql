@@ -1,24 +1,6 @@
 -- 0004_access: the read side (issue 7, points 3 and 4): indexes that keep the query API's
--- statements on index range scans, the study of an audit entry, and the columns/tables of the
--- pipeline contract that the query API reads (created by 0003_pipeline; the IF NOT EXISTS forms
--- below are no-ops after it and only keep this file applicable on its own).
-
-ALTER TABLE alerts ADD COLUMN IF NOT EXISTS evidence_start timestamptz;
-ALTER TABLE alerts ADD COLUMN IF NOT EXISTS evidence_end timestamptz;
-ALTER TABLE alerts ADD COLUMN IF NOT EXISTS state text NOT NULL DEFAULT 'open'
-  CHECK (state IN ('open', 'acknowledged', 'closed'));
-
-CREATE TABLE IF NOT EXISTS session_quality (
-  patient_id        text NOT NULL,
-  session_id        uuid NOT NULL REFERENCES sessions ON DELETE CASCADE,
-  stream            text NOT NULL,
-  frames            bigint NOT NULL DEFAULT 0,
-  nominal_rate_hz   float8,
-  effective_rate_hz float8,
-  gaps              integer NOT NULL DEFAULT 0,
-  longest_gap_s     float8,
-  PRIMARY KEY (session_id, stream)
-);
+-- statements on index range scans, and the study an audit entry was read under. The tables and
+-- columns of the pipeline contract that the query API reads come from 0003_pipeline.
 
 -- Timeline: bouts/segments overlapping [start, end) are found by a range scan of the primary key
 -- (patient_id, start_time) from `start - longest duration of this patient`; the longest
