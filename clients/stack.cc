@@ -187,6 +187,7 @@ const std::vector<StackComponent>& StackComponents() {
       {"activity", "ambulo-activity", 50062, 9462, 0},
       {"calibration", "ambulo-calibration", 50063, 9463, 0},
       {"trajectory", "ambulo-trajectory", 50064, 9464, 0},
+      {"worker", "ambulo-worker", 50065, 9465, 0},  // gRPC port: health only
   };
   return kComponents;
 }
@@ -203,7 +204,7 @@ motion::StatusOr<StackState> Up(const UpOptions& options) {
     return motion::FailedPrecondition("not built: " + missing +
                                       " (build them, e.g. `cmake --build build --target " +
                                       "ambulo-gateway ambulo-context ambulo-activity " +
-                                      "ambulo-calibration ambulo-trajectory`)");
+                                      "ambulo-calibration ambulo-trajectory ambulo-worker`)");
   }
   std::error_code ec;
   for (const char* sub : {"logs", "run"}) {
@@ -242,10 +243,21 @@ motion::StatusOr<StackState> Up(const UpOptions& options) {
   for (const auto& c : StackComponents()) {
     const StackProcess* old = previous.Find(c.name);
     const bool is_gateway = c.name == "gateway";
+    const bool is_worker = c.name == "worker";
     if (old && old->pid > 0 && IsAlive(old->pid, c.binary)) {
       const std::string addr = "127.0.0.1:" + std::to_string(old->grpc_port);
-      const bool stale_db = is_gateway && !pg_was_running;
-      if (!stale_db && services::CheckHealth(addr, "", std::chrono::seconds(2)).ok()) {
+      // The worker also holds the services' ports: restart it when any of them was restarted.
+      bool services_moved = false;
+      if (is_worker) {
+        for (const char* s : {"context", "activity", "calibration", "trajectory"}) {
+          const StackProcess* now = state.Find(s);
+          const StackProcess* before = previous.Find(s);
+          if (!now || !before || now->pid != before->pid) services_moved = true;
+        }
+      }
+      const bool stale_db = (is_gateway || is_worker) && !pg_was_running;
+      if (!stale_db && !services_moved &&
+          services::CheckHealth(addr, "", std::chrono::seconds(2)).ok()) {
         if (is_gateway && options.gateway_port > 0 && old->grpc_port != options.gateway_port) {
           Note(options.note, "gateway: already running on port " + std::to_string(old->grpc_port) +
                                  " (not " + std::to_string(options.gateway_port) +
@@ -256,7 +268,9 @@ motion::StatusOr<StackState> Up(const UpOptions& options) {
         continue;
       }
       Note(options.note, c.name + ": restarting pid " + std::to_string(old->pid) +
-                             (stale_db ? " (PostgreSQL was restarted)" : " (not healthy)"));
+                             (stale_db          ? " (PostgreSQL was restarted)"
+                              : services_moved ? " (a service was restarted)"
+                                               : " (not healthy)"));
       static_cast<void>(Terminate(old->pid, c.binary, std::chrono::seconds(10)));
     }
 
@@ -281,6 +295,15 @@ motion::StatusOr<StackState> Up(const UpOptions& options) {
       argv.insert(argv.end(), {"--http-port", std::to_string(DefaultOrFree(c.default_http_port)),
                                "--database-url", state.database_url,
                                "--admin-token-file", AdminTokenFile(dir).string()});
+    }
+    if (is_worker) {
+      argv.insert(argv.end(), {"--database-url", state.database_url});
+      for (const char* s : {"context", "activity", "calibration", "trajectory"}) {
+        if (const StackProcess* sp = state.Find(s)) {
+          argv.push_back(std::string("--") + s + "-addr");
+          argv.push_back("127.0.0.1:" + std::to_string(sp->grpc_port));
+        }
+      }
     }
     Note(options.note, c.name + ": starting " + c.binary);
     auto pid = SpawnDetached(argv, p.log);

@@ -1,5 +1,6 @@
 // The local stack of `ambulo up` / `ambulo down`: a durable project-managed PostgreSQL cluster,
-// the gateway and the four services, all in one data directory:
+// the gateway, the four services and one pipeline worker (ambulo-worker, pointed at the
+// database and the four services), all in one data directory:
 //
 //   DIR/pg/            PostgreSQL cluster (storage::db::PgCluster), database "ambulo"
 //   DIR/logs/<name>.log  stdout+stderr of each process (JSON lines)
@@ -28,7 +29,7 @@
 namespace ambulo::cli {
 
 struct StackProcess {
-  std::string name;    // "gateway", "context", "activity", "calibration", "trajectory"
+  std::string name;    // "gateway", "context", "activity", "calibration", "trajectory", "worker"
   std::string binary;  // file name, e.g. "ambulo-gateway"
   pid_t pid = 0;
   int grpc_port = 0;

@@ -142,6 +142,18 @@ StatusOr<std::string> Fail(Connection& conn, std::int64_t job_id, std::string_vi
   return r.GetString(0, 0);
 }
 
+Status FailPermanently(Connection& conn, std::int64_t job_id, std::string_view worker_id,
+                       std::string_view error) {
+  AMBULO_ASSIGN_OR_RETURN(
+      Result r, conn.Prepared("jobs_fail_permanently",
+                              "UPDATE jobs SET state = 'failed', last_error = $3::text, "
+                              "lease_expires_at = NULL, updated_at = now() "
+                              "WHERE job_id = $1 AND state = 'running' AND lease_owner = $2::text",
+                              Params().Int8(job_id).Text(worker_id).Text(error)));
+  if (r.affected() == 0) return LeaseLost(conn, job_id, worker_id);
+  return Status::Ok();
+}
+
 StatusOr<Job> GetJob(Connection& conn, std::int64_t job_id) {
   AMBULO_ASSIGN_OR_RETURN(
       Result r, conn.Prepared("jobs_get",

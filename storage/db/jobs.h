@@ -69,6 +69,11 @@ motion::StatusOr<std::string> Fail(Connection& conn, std::int64_t job_id,
                                    std::string_view worker_id, std::string_view error,
                                    const RetryPolicy& policy = RetryPolicy());
 
+// Ends the job as 'failed' with `error` now, without further retries (the input is bad and a
+// retry cannot help). Same lease checks as Fail.
+motion::Status FailPermanently(Connection& conn, std::int64_t job_id, std::string_view worker_id,
+                               std::string_view error);
+
 // NOT_FOUND for an unknown job.
 motion::StatusOr<Job> GetJob(Connection& conn, std::int64_t job_id);
 
@@ -77,6 +82,10 @@ motion::StatusOr<std::int64_t> QueueDepth(Connection& conn, std::string_view kin
 // Seconds since the oldest queued job became eligible (now() - min(run_after) over queued jobs
 // with run_after <= now()); 0 if there is none.
 motion::StatusOr<double> OldestQueuedAgeSeconds(Connection& conn, std::string_view kind = "");
+
+// Workers LISTEN on this channel: a trigger (0003_pipeline) notifies it with the job kind
+// whenever a job becomes queued, so an idle worker claims it without waiting for its poll.
+inline constexpr const char* kJobsNotifyChannel = "ambulo_jobs";
 
 // Records the outcome of the job's current run (a JSON object, e.g. per-step statuses of the
 // pipeline) in jobs.result; kept across retries until overwritten. NOT_FOUND for an unknown job.

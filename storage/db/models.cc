@@ -9,7 +9,7 @@ using motion::StatusOr;
 
 constexpr std::string_view kModelColumns =
     "model_id, kind, version, payload, training_report::text, COALESCE(patient_id, ''), "
-    "ambulo_rfc3339(created_at), active";
+    "ambulo_rfc3339(created_at), active, schema_version";
 
 ModelRecord ModelFromRow(const Result& r, int row) {
   ModelRecord m;
@@ -21,6 +21,7 @@ ModelRecord ModelFromRow(const Result& r, int row) {
   m.patient_id = r.GetString(row, 5);
   m.created_at = r.GetString(row, 6);
   m.active = r.GetBool(row, 7);
+  m.schema_version = static_cast<std::uint32_t>(r.GetInt64(row, 8));
   m.payload_bytes = static_cast<std::int64_t>(m.payload.size());
   return m;
 }
@@ -40,10 +41,12 @@ StatusOr<std::int64_t> StoreModel(Connection& conn, const NewModel& model) {
     p.Null();
   else
     p.Text(model.patient_id);
+  p.Int4(static_cast<std::int32_t>(model.schema_version));
   StatusOr<Result> r =
       conn.Prepared("models_store",
-                    "INSERT INTO models (kind, version, payload, training_report, patient_id) "
-                    "VALUES ($1::text, $2::text, $3, $4::jsonb, $5::text) RETURNING model_id",
+                    "INSERT INTO models (kind, version, payload, training_report, patient_id, "
+                    "schema_version) VALUES ($1::text, $2::text, $3, $4::jsonb, $5::text, $6) "
+                    "RETURNING model_id",
                     p);
   if (!r.ok() && r.status().code() == StatusCode::kAlreadyExists) {
     return Status(StatusCode::kAlreadyExists,
@@ -112,7 +115,7 @@ StatusOr<std::vector<ModelRecord>> ListModels(Connection& conn, std::string_view
       Result r, conn.Prepared("models_list",
                               "SELECT model_id, kind, version, training_report::text, "
                               "COALESCE(patient_id, ''), ambulo_rfc3339(created_at), active, "
-                              "octet_length(payload)::int8 FROM models "
+                              "octet_length(payload)::int8, schema_version FROM models "
                               "WHERE $1::text = '' OR kind = $1::text "
                               "ORDER BY created_at DESC, model_id DESC",
                               Params().Text(kind), ResultFormat::kBinary));
@@ -127,6 +130,7 @@ StatusOr<std::vector<ModelRecord>> ListModels(Connection& conn, std::string_view
     m.created_at = r.GetString(i, 5);
     m.active = r.GetBool(i, 6);
     m.payload_bytes = r.GetInt64(i, 7);
+    m.schema_version = static_cast<std::uint32_t>(r.GetInt64(i, 8));
     out.push_back(std::move(m));
   }
   return out;

@@ -20,6 +20,7 @@ struct NewModel {
   std::string payload = {};  // serialized model bytes
   std::string training_report_json = "{}";
   std::string patient_id = {};  // "" = global model
+  std::uint32_t schema_version = 0;  // ambulo.v1.Model.schema_version of the payload
 };
 
 struct ModelRecord {
@@ -31,6 +32,7 @@ struct ModelRecord {
   std::string patient_id = {};  // "" = global
   std::string created_at = {};  // RFC 3339 UTC
   bool active = false;
+  std::uint32_t schema_version = 0;
   std::int64_t payload_bytes = 0;  // size of payload (ListModels leaves payload empty)
 };
 

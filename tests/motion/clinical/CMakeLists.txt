@@ -1,0 +1,4 @@
+add_executable(clinical_test clinical_test.cc)
+target_link_libraries(clinical_test PRIVATE ambulo_motion GTest::gtest_main)
+ambulo_target_warnings(clinical_test)
+gtest_discover_tests(clinical_test)
