@@ -67,28 +67,27 @@ for s in "${SESSIONS[@]}"; do
   echo "  session $s: $state" >&2
 done
 
-# 4. What was computed. TODO(query): once `ambulo query` lands, show
-#    `ambulo query patients --study $STUDY` and `ambulo query daily --patient P --json` here
-#    instead of reading the tables directly.
+# 4. What was computed, as the query API serves it (the gateway's QueryService).
+FIRST=$(ls "$DEMO/sessions" | head -1)
+"$AMBULO" query patients --study "$STUDY" --data-dir "$DATA_DIR" || true
+"$AMBULO" query daily --patient "$FIRST" --from 2026-12-01 --to 2026-12-01 --data-dir "$DATA_DIR" || true
+"$AMBULO" query alerts --study "$STUDY" --data-dir "$DATA_DIR" || true
 DB_URL=$("$PY" -c 'import json,sys; print(json.load(open(sys.argv[1]))["postgres"]["database_url"])' "$DATA_DIR/stack.json")
-if "$AMBULO" query --help >/dev/null 2>&1; then
-  "$AMBULO" query patients --study "$STUDY" --data-dir "$DATA_DIR" || true
+psql "$DB_URL" -X -q -P pager=off -c "SELECT state, count(*) AS jobs FROM jobs GROUP BY state" || true
+
+# 5. A clinician account for the dashboard (token shown once; kept in $DEMO/clinician.json).
+if [ ! -s "$DEMO/clinician.json" ]; then
+  "$AMBULO" user add --name "demo clinician" --role clinician --study "$STUDY" --data-dir "$DATA_DIR" --json > "$DEMO/clinician.json.tmp"
+  mv "$DEMO/clinician.json.tmp" "$DEMO/clinician.json"
 fi
-psql "$DB_URL" -X -q -P pager=off <<'SQL'
-\echo '-- daily summaries (minutes per activity, local day of the patient)'
-SELECT patient_id, day, round((recorded_seconds / 60)::numeric, 1) AS recorded_min, sessions,
-       (SELECT string_agg(key || ' ' || round((value::text::float8 / 60)::numeric, 1), ', ' ORDER BY value::text::float8 DESC)
-          FROM jsonb_each(activity_seconds)) AS activity_min
-FROM daily_summaries ORDER BY patient_id, day;
-\echo '-- alerts'
-SELECT patient_id, kind, severity, state, at, detail->>'message' AS message FROM alerts ORDER BY at;
-\echo '-- jobs'
-SELECT state, count(*) FROM jobs GROUP BY state;
-SQL
+CLINICIAN_TOKEN=$("$PY" -c 'import json,sys; print(json.load(open(sys.argv[1])).get("token", ""))' "$DEMO/clinician.json")
+HTTP_PORT=$("$PY" -c 'import json,sys; print(json.load(open(sys.argv[1]))["processes"]["gateway"].get("http", 8080))' "$DATA_DIR/stack.json")
 
 cat <<MSG
 
 Ambulo is running.
+  dashboard:        http://127.0.0.1:$HTTP_PORT/   (sign in with the clinician token below)
+  clinician token:  $CLINICIAN_TOKEN
   gateway (gRPC):   $GATEWAY
   stack state:      $DATA_DIR/stack.json   (ports of every process, metrics endpoints)
   logs:             $DATA_DIR/logs/        (worker.log: one line per job)
@@ -96,5 +95,6 @@ Ambulo is running.
   models:           $AMBULO models list --data-dir $DATA_DIR
   check a session:  $AMBULO status <session-id> --data-dir $DATA_DIR
   recompute:        $AMBULO reprocess --study $STUDY --data-dir $DATA_DIR
+  query:            $AMBULO query patients --study $STUDY --data-dir $DATA_DIR
   stop everything:  $AMBULO down --data-dir $DATA_DIR
 MSG
