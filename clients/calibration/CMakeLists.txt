@@ -3,7 +3,6 @@ add_library(ambulo_cli_calibration
   commands.cc
   data_io.cc
   eval.cc
-  virtual_session.cc
 )
 target_include_directories(ambulo_cli_calibration PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ambulo_cli_calibration

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "clients/calibration/commands_internal.h"
+#include "clients/command_util.h"
 #include "clients/calibration/data_io.h"
 #include "clients/calibration/virtual_session.h"
 #include "motion/calibration/calibration.h"
@@ -97,7 +98,17 @@ void RunVirtualImu(const VirtualImuArgs& a) {
   }
   if (auto s = RefuseExisting(a.out); !s.ok()) Fail(s);
 
-  VirtualSessionOptions o;
+  const double deg = std::numbers::pi / 180.0;
+  motion::mocap::VirtualImuSpec spec;
+  spec.segment = a.segment;
+  spec.all_segments = a.all_segments;
+  spec.offset_m = offset;
+  spec.along = a.along;
+  spec.rotation = *rot;
+  spec.misorient_rad = a.misorient_deg * deg;
+  spec.displace_rot_rad = a.displace_rot_deg * deg;
+  spec.displace_lin_m = a.displace_lin_m;
+  VirtualSessionOptions& o = spec.session;
   o.imu.position_smoothing = {.method = *method, .span_s = a.span, .cutoff_hz = a.cutoff};
   o.imu.output_rate_hz = a.rate;
   o.imu.noise = *noise;
@@ -105,41 +116,21 @@ void RunVirtualImu(const VirtualImuArgs& a) {
   o.jitter_m = (*jitter)[0];
   o.jitter_deg = (*jitter)[1];
   o.seed = a.seed;
-  std::vector<int> segments;
-  if (a.all_segments) {
-    for (std::size_t i = 0; i < tracks->segments.size(); ++i) segments.push_back(static_cast<int>(i));
-  } else {
-    const int idx = tracks->SegmentIndex(a.segment);
-    if (idx < 0) {
-      std::string have;
-      for (const auto& s : tracks->segments) have += " " + s.name;
-      Fail(motion::InvalidArgument("unknown segment '" + a.segment + "'; the skeleton has:" + have));
-    }
-    segments.push_back(idx);
-  }
+  auto built = motion::mocap::BuildVirtualImu(*tracks, spec);
+  if (!built.ok()) Fail(built.status());
   json sensors = json::array();
-  const double deg = std::numbers::pi / 180.0;
-  for (int idx : segments) {
-    motion::mocap::SensorPlacement nominal = motion::mocap::PlacementAlongBone(*tracks, idx, a.along, rot->normalized());
-    if (offset && !a.all_segments) nominal.offset_m = *offset;
-    motion::mocap::SensorPlacement actual = nominal;
-    if (a.misorient_deg != 0) actual = motion::mocap::Misorient(actual, a.misorient_deg * deg);
-    if (a.displace_rot_deg != 0) actual = motion::mocap::RotationallyDisplace(actual, *tracks, a.displace_rot_deg * deg);
-    if (a.displace_lin_m != 0) actual = motion::mocap::LinearlyDisplace(actual, *tracks, a.displace_lin_m);
-    const std::string& name = tracks->segments[static_cast<std::size_t>(idx)].name;
-    o.sensors.push_back({name, actual});
-    const Eigen::Quaterniond q = motion::mocap::CalibrationBetween(nominal, actual);
-    sensors.push_back({{"id", name},
-                       {"location", LocationForSegment(name)},
-                       {"joint", KinectJointForSegment(name)},
+  for (const motion::mocap::PlacedSensor& ps : built->sensors) {
+    const motion::mocap::SensorPlacement& actual = ps.actual;
+    sensors.push_back({{"id", ps.id},
+                       {"location", LocationForSegment(ps.id)},
+                       {"joint", KinectJointForSegment(ps.id)},
                        {"offset_m", {actual.offset_m.x(), actual.offset_m.y(), actual.offset_m.z()}},
                        {"rotation", QuatJson(actual.rotation)},
-                       {"mount", QuatJson(nominal.rotation)},
-                       {"true_calibration", QuatJson(q)},
-                       {"true_angle_deg", motion::signal::RotationAngle(q) / deg}});
+                       {"mount", QuatJson(ps.nominal.rotation)},
+                       {"true_calibration", QuatJson(ps.true_calibration)},
+                       {"true_angle_deg", motion::signal::RotationAngle(ps.true_calibration) / deg}});
   }
-  auto session = BuildVirtualSession(*tracks, o);
-  if (!session.ok()) Fail(session.status());
+  const motion::Session* session = &built->session;
   if (auto s = storage::format::WriteSessionDir(*session, a.out); !s.ok()) Fail(s);
   std::cerr << "wrote " << a.out << ": " << session->imus.size() << " imu(s), "
             << session->imus[0].num_frames() << " frames, " << session->skeleton.size() << " skeleton rows\n";
@@ -151,6 +142,7 @@ struct CalibrateArgs {
   std::optional<double> time_offset;
   double max_offset = 0.5, buffer = 2.0;
   bool json_out = false;
+  std::string output;  // JSON result file, written only when the calibration succeeds
 };
 
 void RunCalibrate(const CalibrateArgs& a) {
@@ -185,6 +177,10 @@ void RunCalibrate(const CalibrateArgs& a) {
                     {"rejected", {{"tracking", r->rejected_tracking}, {"no_imu", r->rejected_no_imu}, {"acc", r->rejected_acc}}},
                     {"method", a.method},
                     {"status", r->verdict}};
+  if (!a.output.empty()) {
+    // Written only here, after success: a refused calibration leaves no output file.
+    if (auto s = cli::WriteFile(a.output, out.dump() + "\n"); !s.ok()) Fail(s);
+  }
   if (a.json_out) {
     std::cout << out.dump() << "\n";
   } else {
@@ -266,6 +262,7 @@ void RegisterCalibrationCommands(CLI::App& app) {
     c->add_option("--max-offset", a->max_offset, "time-offset search range +-s (wahba)")->capture_default_str();
     c->add_option("--buffer", a->buffer, "buffer length in s")->capture_default_str();
     c->add_flag("--json", a->json_out, "one JSON object on stdout");
+    c->add_option("-o,--output", a->output, "also write the JSON result to this file (only on success)");
     c->callback([a] { RunCalibrate(*a); });
   }
   {

@@ -16,6 +16,7 @@
 #include "clients/context/importers.h"
 #include "motion/context/schedule.h"
 #include "motion/context/serialize.h"
+#include "storage/format/context_model.h"
 
 namespace ambulo::cli::context {
 
@@ -120,8 +121,6 @@ struct ModelArgs {
   }
 };
 
-std::string Sha(const std::string& s) { return mc::ContentHash(s); }
-
 json ModelSummary(const mc::ContextModel& m) {
   json members = json::object();
   for (int i = 0; i < mc::kNumMembers; ++i) {
@@ -182,25 +181,15 @@ StatusOr<mc::SensorRequirementProfile> ProfileFromJson(const std::string& text) 
 }  // namespace
 
 std::string ContextModelFileBytes(const mc::ContextModel& model, const std::string& report_json) {
-  const std::string payload = mc::SerializeContextModel(model);
-  v1::Model m;
-  m.set_kind("context");
-  m.set_version("context/" + std::to_string(mc::kContextModelSchemaVersion) + ":" + Sha(payload));
-  m.set_schema_version(mc::kContextModelSchemaVersion);
-  m.set_payload(payload);
-  m.set_training_report_json(report_json);
   std::string out;
-  m.SerializeToString(&out);
+  storage::format::ContextModelToProto(model, report_json).SerializeToString(&out);
   return out;
 }
 
 StatusOr<mc::ContextModel> ParseContextModelFile(const std::string& bytes) {
   v1::Model m;
   if (!m.ParseFromString(bytes)) return motion::DataLoss("model file is not an ambulo.v1.Model");
-  if (m.kind() != "context") {
-    return motion::FailedPrecondition("model kind '" + m.kind() + "' is not a context model");
-  }
-  return mc::ParseContextModel(m.payload());
+  return storage::format::ContextModelFromProto(m);
 }
 
 void RegisterContextCommands(CLI::App& app) {

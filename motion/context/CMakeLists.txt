@@ -8,4 +8,5 @@ target_sources(ambulo_motion PRIVATE
   baseline.cc
   serialize.cc
   schedule.cc
+  windows.cc
 )

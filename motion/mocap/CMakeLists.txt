@@ -3,4 +3,5 @@ target_sources(ambulo_motion PRIVATE
   asf_amc.cc
   kinematics.cc
   virtual_imu.cc
+  virtual_session.cc
 )

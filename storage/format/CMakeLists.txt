@@ -3,6 +3,8 @@ add_library(ambulo_format
   session_dir.cc
   chunk_codec.cc
   proto_convert.cc
+  local_time.cc
+  context_model.cc
 )
 target_include_directories(ambulo_format PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ambulo_format

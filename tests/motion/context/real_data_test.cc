@@ -97,6 +97,9 @@ TEST(ContextRealData, ExtraSensoryPerUserCommitteeBeatsEveryMemberOnMacroF1) {
   const double committee = (*r)["macro_f1"].get<double>();
   EXPECT_GT(committee, Member(*r, "time", "macro_f1"));
   EXPECT_GT(committee, Member(*r, "audio", "macro_f1"));
+  // The figures of docs/evaluation-context.md (regression guard for the shared windowing).
+  EXPECT_NEAR(committee, 0.471, 5e-4);
+  EXPECT_NEAR((*r)["accuracy"].get<double>(), 0.777, 5e-4);
 }
 
 }  // namespace

@@ -1,0 +1,388 @@
+// ContextService against a real in-process gRPC server (services/common/server.h): Train gives
+// the same model bytes as `ambulo train context` on the same sessions written as directories,
+// Classify gives the same decisions and posteriors as motion::context on the same windows and the
+// same accuracy as `ambulo eval context --model`, and every bad input of issue 5 point 8 gets a
+// clear status naming the field.
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+#include <grpcpp/grpcpp.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "clients/context/commands.h"
+#include "clients/context/importers.h"
+#include "motion/context/committee.h"
+#include "motion/context/serialize.h"
+#include "motion/context/windows.h"
+#include "services/common/server.h"
+#include "services/context/context_service.h"
+#include "storage/format/context_model.h"
+#include "storage/format/local_time.h"
+#include "tests/services/context/world.h"
+
+namespace ambulo::services::context {
+namespace {
+
+namespace fs = std::filesystem;
+namespace mc = motion::context;
+using ambulo::testing::MakeWorldSessions;
+using ambulo::testing::Observations;
+using ambulo::testing::TrainRequest;
+using ambulo::testing::WorldOptions;
+
+int RunCli(std::vector<std::string> args) {
+  CLI::App app("ambulo");
+  app.require_subcommand(1);
+  cli::context::RegisterContextCommands(app);
+  args.insert(args.begin(), "ambulo");
+  std::vector<const char*> argv;
+  for (const std::string& a : args) argv.push_back(a.c_str());
+  try {
+    app.parse(static_cast<int>(argv.size()), argv.data());
+  } catch (const CLI::ParseError& e) {
+    return e.get_exit_code() == 0 ? 0 : 1;
+  }
+  return 0;
+}
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class ContextServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ServerOptions options;
+    options.name = "ambulo.v1.ContextService";
+    server_ = std::make_unique<GrpcServer>(options, nullptr);
+    server_->AddService(&service_, "ambulo.v1.ContextService");
+    auto port = server_->Start();
+    ASSERT_TRUE(port.ok()) << port.status().ToString();
+    stub_ = ambulo::v1::ContextService::NewStub(
+        grpc::CreateChannel("127.0.0.1:" + std::to_string(*port), grpc::InsecureChannelCredentials()));
+    std::mt19937_64 rng(std::random_device{}());
+    tmp_ = fs::temp_directory_path() / ("ambulo-context-service-" + std::to_string(rng()));
+    fs::create_directories(tmp_);
+  }
+  void TearDown() override {
+    server_->Shutdown();
+    fs::remove_all(tmp_);
+  }
+
+  grpc::Status Train(const ambulo::v1::TrainContextRequest& req, ambulo::v1::TrainContextResponse* resp) {
+    grpc::ClientContext ctx;
+    return stub_->Train(&ctx, req, resp);
+  }
+  grpc::Status Classify(const ambulo::v1::ClassifyContextRequest& req, ambulo::v1::ClassifyContextResponse* resp) {
+    grpc::ClientContext ctx;
+    return stub_->Classify(&ctx, req, resp);
+  }
+  ambulo::v1::Model TrainOk(const std::vector<motion::Session>& sessions, const std::string& options = "",
+                            std::uint64_t seed = 0) {
+    ambulo::v1::TrainContextResponse resp;
+    grpc::Status st = Train(TrainRequest(sessions, options, seed), &resp);
+    EXPECT_TRUE(st.ok()) << st.error_message();
+    return resp.model();
+  }
+  // Writes the sessions as session directories under tmp_/name.
+  fs::path WriteRoot(const std::vector<motion::Session>& sessions, const std::string& name) {
+    const fs::path root = tmp_ / name;
+    for (std::size_t i = 0; i < sessions.size(); ++i) {
+      cli::context::ImportedSession s{sessions[i], false};
+      const motion::Status st = cli::context::WriteImportedSession(s, root / ("s" + std::to_string(i)));
+      EXPECT_TRUE(st.ok()) << st.ToString();
+    }
+    return root;
+  }
+
+  ContextServiceImpl service_;
+  std::unique_ptr<GrpcServer> server_;
+  std::unique_ptr<ambulo::v1::ContextService::Stub> stub_;
+  fs::path tmp_;
+};
+
+TEST_F(ContextServiceTest, TrainGivesTheCliModelBytes) {
+  const std::vector<motion::Session> sessions = MakeWorldSessions({});
+  const fs::path root = WriteRoot(sessions, "train");
+  for (const auto& [options, flags] : std::vector<std::pair<std::string, std::vector<std::string>>>{
+           {"", {}},
+           {R"({"rule": "stacking", "smoothing": "hmm", "wifi_k": 5, "members": ["wifi", "audio", "time"]})",
+            {"--rule", "stacking", "--smoothing", "hmm", "--wifi-k", "5"}}}) {
+    SCOPED_TRACE(options);
+    const ambulo::v1::Model model = TrainOk(sessions, options, 3);
+    EXPECT_EQ(model.kind(), "context");
+    EXPECT_EQ(model.schema_version(), mc::kContextModelSchemaVersion);
+    EXPECT_EQ(model.version(), "context/1:" + mc::ContentHash(model.payload()));
+    const nlohmann::json report = nlohmann::json::parse(model.training_report_json());
+    EXPECT_EQ(report["windows"].get<int>(), static_cast<int>(sessions.size()) * 6 * 60);
+    EXPECT_EQ(report["classes"], nlohmann::json::array({"gym", "home", "lab"}));
+    for (const char* m : {"time", "wifi", "audio"}) {
+      EXPECT_GT(report["members"][m]["alpha"].get<double>(), 0.0) << m;
+      EXPECT_GT(report["members"][m]["validation_accuracy"].get<double>(), 0.5) << m;
+    }
+
+    std::vector<std::string> args = {"train", "context", root.string(), "-o", (tmp_ / "cli.pb").string(),
+                                     "--seed", "3"};
+    args.insert(args.end(), flags.begin(), flags.end());
+    ASSERT_EQ(RunCli(args), 0);
+    ambulo::v1::Model cli_model;
+    ASSERT_TRUE(cli_model.ParseFromString(Slurp(tmp_ / "cli.pb")));
+    EXPECT_EQ(cli_model.payload(), model.payload());
+    EXPECT_EQ(cli_model.version(), model.version());
+    EXPECT_EQ(cli_model.training_report_json(), model.training_report_json());
+  }
+}
+
+TEST_F(ContextServiceTest, ClassifyMatchesTheLibraryAndTheCli) {
+  const std::vector<motion::Session> train = MakeWorldSessions({.users = 2, .days = 2, .seed = 11});
+  const std::vector<motion::Session> test = MakeWorldSessions({.users = 2, .days = 1, .seed = 99});
+  const ambulo::v1::Model model = TrainOk(train, R"({"rule": "posterior"})", 5);
+  auto lib_model = storage::format::ContextModelFromProto(model);
+  ASSERT_TRUE(lib_model.ok());
+
+  int right = 0, total = 0;
+  for (const motion::Session& s : test) {
+    ambulo::v1::ClassifyContextRequest req;
+    *req.mutable_model() = model;
+    *req.mutable_observations() = Observations(s);
+    req.mutable_observations()->set_start_s(0);
+    req.mutable_observations()->set_end_s(86400);
+    ambulo::v1::ClassifyContextResponse resp;
+    const grpc::Status st = Classify(req, &resp);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    EXPECT_EQ(resp.model_version(), model.version());
+    ASSERT_EQ(resp.segments_size(), 24 * 60);
+
+    // The library on the same windows (the labelled ones, cut as the CLI cuts them).
+    mc::ContextData data;
+    data.audio_names = s.audio->names;
+    const double t0 = static_cast<double>(s.meta.start_time_unix_us) * 1e-6;
+    const mc::LocalTimeFn clock = [&](double x) -> std::optional<mc::TimeOfDay> {
+      const auto c = storage::format::LocalTimeAt(t0 + x, s.meta.timezone);
+      return mc::TimeOfDay{c.seconds_of_day, c.day_of_week};
+    };
+    ASSERT_TRUE(mc::AppendLabelledWindows(s, 0, 60, true, clock, data).ok());
+    auto expected = mc::ClassifyContext(*lib_model, data);
+    ASSERT_TRUE(expected.ok()) << expected.status().ToString();
+    for (std::size_t i = 0; i < data.windows.size(); ++i) {
+      const int k = static_cast<int>(std::lround(data.windows[i].start_s / 60));
+      const ambulo::v1::ContextSegment& seg = resp.segments(k);
+      ASSERT_DOUBLE_EQ(seg.start_s(), data.windows[i].start_s);
+      EXPECT_EQ(seg.context(), (*expected)[i].context);
+      EXPECT_DOUBLE_EQ(seg.confidence(), (*expected)[i].confidence);
+      ASSERT_EQ(seg.posterior_size(), 3);
+      for (int c = 0; c < 3; ++c) EXPECT_DOUBLE_EQ(seg.posterior(c).score(), (*expected)[i].posterior[c]);
+      ASSERT_EQ(seg.votes_size(), 3);
+      EXPECT_EQ(seg.votes(0).member(), "time");
+      EXPECT_EQ(seg.votes(1).member(), "wifi");
+      EXPECT_EQ(seg.votes(2).member(), "audio");
+      for (int m = 0; m < 3; ++m) EXPECT_DOUBLE_EQ(seg.votes(m).weight(), (*expected)[i].weights[m]);
+      right += seg.context() == data.labels[i] ? 1 : 0;
+      ++total;
+    }
+    // Between the visits there is no Wi-Fi and no audio: only the time member votes.
+    const ambulo::v1::ContextSegment& night = resp.segments(3 * 60);  // 03:00
+    EXPECT_TRUE(night.votes(1).context().empty());
+    EXPECT_TRUE(night.votes(2).context().empty());
+    EXPECT_FALSE(night.votes(0).context().empty());
+    double sum = 0;
+    for (const auto& p : night.posterior()) sum += p.score();
+    EXPECT_NEAR(sum, 1.0, 1e-9);
+    // The schedule covers the day and follows Table 2.5 (the gym keeps more sensors on than home).
+    ASSERT_GT(resp.schedule_size(), 0);
+    EXPECT_DOUBLE_EQ(resp.schedule(0).start_s(), 0.0);
+    EXPECT_DOUBLE_EQ(resp.schedule(resp.schedule_size() - 1).end_s(), 86400.0);
+  }
+  EXPECT_GT(static_cast<double>(right) / total, 0.9);
+
+  // `ambulo eval context --model` on the same sessions: the same accuracy.
+  const fs::path root = WriteRoot(test, "test");
+  {
+    std::ofstream(tmp_ / "model.pb", std::ios::binary) << model.SerializeAsString();
+  }
+  ASSERT_EQ(RunCli({"eval", "context", root.string(), "--model", (tmp_ / "model.pb").string(), "--json-out",
+                    (tmp_ / "eval.json").string()}),
+            0);
+  const nlohmann::json eval = nlohmann::json::parse(Slurp(tmp_ / "eval.json"));
+  EXPECT_EQ(eval["windows"].get<int>(), total);
+  EXPECT_DOUBLE_EQ(eval["accuracy"].get<double>(), static_cast<double>(right) / total);
+}
+
+TEST_F(ContextServiceTest, UnknownWhenNoMemberCanVote) {
+  // A Wi-Fi-only model, and a session without start_time: outside the scans nobody votes.
+  const std::vector<motion::Session> train = MakeWorldSessions({});
+  const ambulo::v1::Model model = TrainOk(train, R"({"members": "wifi"})");
+  motion::Session s = MakeWorldSessions({.users = 1, .days = 1, .seed = 5})[0];
+  ambulo::v1::ClassifyContextRequest req;
+  *req.mutable_model() = model;
+  *req.mutable_observations() = Observations(s);
+  req.mutable_observations()->mutable_metadata()->clear_start_time();
+  req.set_window_s(3600);
+  ambulo::v1::ClassifyContextResponse resp;
+  ASSERT_TRUE(Classify(req, &resp).ok());
+  // Whole session by default: 0 .. last row (19:00) in 1 h windows.
+  ASSERT_EQ(resp.segments_size(), 19);
+  EXPECT_EQ(resp.segments(3).context(), "unknown");
+  EXPECT_EQ(resp.segments(3).confidence(), 0.0);
+  ASSERT_EQ(resp.segments(3).votes_size(), 1);
+  EXPECT_TRUE(resp.segments(3).votes(0).context().empty());
+  EXPECT_EQ(resp.segments(3).posterior_size(), 3);  // uniform, still filled for the pipeline
+  EXPECT_EQ(resp.segments(6).context(), "home");
+  EXPECT_EQ(resp.segments(10).context(), "lab");
+  // "unknown" keeps every sensor on (the safe choice of the profile).
+  EXPECT_EQ(resp.schedule(0).sensors_size(), 4);
+}
+
+TEST_F(ContextServiceTest, RepeatedCallsWithOneModelAgree) {
+  const ambulo::v1::Model model = TrainOk(MakeWorldSessions({}));
+  const motion::Session s = MakeWorldSessions({.users = 1, .days = 1, .seed = 3})[0];
+  ambulo::v1::ClassifyContextRequest req;
+  *req.mutable_model() = model;
+  *req.mutable_observations() = Observations(s);
+  ambulo::v1::ClassifyContextResponse a, b;
+  ASSERT_TRUE(Classify(req, &a).ok());
+  ASSERT_TRUE(Classify(req, &b).ok());  // served from the model cache
+  EXPECT_EQ(a.SerializeAsString(), b.SerializeAsString());
+}
+
+struct BadCase {
+  std::string name;
+  std::function<void(ambulo::v1::ClassifyContextRequest&)> mutate;
+  grpc::StatusCode code;
+  std::string message;
+};
+
+TEST_F(ContextServiceTest, BadClassifyInputGetsAClearStatus) {
+  const ambulo::v1::Model model = TrainOk(MakeWorldSessions({}));
+  const motion::Session s = MakeWorldSessions({.users = 1, .days = 1, .seed = 3})[0];
+  const std::vector<BadCase> cases = {
+      {"duplicate BSSID in one scan",
+       [](auto& r) {
+         auto* w = r.mutable_observations()->mutable_wifi();
+         w->add_t(w->t(0));
+         w->add_bssid(w->bssid(0));
+         w->add_rssi_dbm(-60);
+         // keep t non-decreasing: move the duplicate row next to its scan
+         for (int i = w->t_size() - 1; i > 1; --i) {
+           w->mutable_t()->SwapElements(i, i - 1);
+           w->mutable_bssid()->SwapElements(i, i - 1);
+           w->mutable_rssi_dbm()->SwapElements(i, i - 1);
+         }
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "duplicate BSSID"},
+      {"empty BSSID (a scan row naming no access point)",
+       [](auto& r) { r.mutable_observations()->mutable_wifi()->set_bssid(3, ""); },
+       grpc::StatusCode::INVALID_ARGUMENT, "observations.wifi row 3"},
+      {"Wi-Fi columns of different lengths",
+       [](auto& r) { r.mutable_observations()->mutable_wifi()->mutable_rssi_dbm()->RemoveLast(); },
+       grpc::StatusCode::INVALID_ARGUMENT, "observations.wifi: WifiBlock.rssi_dbm"},
+      {"audio row with a missing feature",
+       [](auto& r) { r.mutable_observations()->mutable_audio()->set_values(6, std::nanf("")); },
+       grpc::StatusCode::INVALID_ARGUMENT, "audio row 1 (t = 21610 s): feature 'avg_power' is missing"},
+      {"audio rows shorter than the names",
+       [](auto& r) { r.mutable_observations()->mutable_audio()->mutable_values()->RemoveLast(); },
+       grpc::StatusCode::INVALID_ARGUMENT, "observations.audio: AudioBlock.values"},
+      {"model trained on other feature names",
+       [](auto& r) { r.mutable_observations()->mutable_audio()->set_names(2, "mfcc0_mean"); },
+       grpc::StatusCode::FAILED_PRECONDITION, "avg_power"},
+      {"not a context model",
+       [](auto& r) { r.mutable_model()->set_kind("activity"); },
+       grpc::StatusCode::FAILED_PRECONDITION, "model.kind 'activity' is not a context model"},
+      {"corrupt payload",
+       [](auto& r) { r.mutable_model()->mutable_payload()->resize(20); },
+       grpc::StatusCode::INVALID_ARGUMENT, "model.payload"},
+      {"no model",
+       [](auto& r) { r.clear_model(); },
+       grpc::StatusCode::INVALID_ARGUMENT, "model: required"},
+      {"unknown time zone",
+       [](auto& r) { r.mutable_observations()->mutable_metadata()->set_timezone("Mars/Olympus_Mons"); },
+       grpc::StatusCode::INVALID_ARGUMENT, "observations.metadata.timezone"},
+      {"bad start_time",
+       [](auto& r) { r.mutable_observations()->mutable_metadata()->set_start_time("yesterday"); },
+       grpc::StatusCode::INVALID_ARGUMENT, "start_time"},
+      {"span backwards",
+       [](auto& r) {
+         r.mutable_observations()->set_start_s(100);
+         r.mutable_observations()->set_end_s(50);
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "observations.end_s"},
+      {"negative window",
+       [](auto& r) { r.set_window_s(-5); },
+       grpc::StatusCode::INVALID_ARGUMENT, "window_s"},
+      {"nothing to classify",
+       [](auto& r) {
+         r.mutable_observations()->clear_wifi();
+         r.mutable_observations()->clear_audio();
+       },
+       grpc::StatusCode::INVALID_ARGUMENT, "give the span to classify"},
+  };
+  for (const BadCase& c : cases) {
+    SCOPED_TRACE(c.name);
+    ambulo::v1::ClassifyContextRequest req;
+    *req.mutable_model() = model;
+    *req.mutable_observations() = Observations(s);
+    c.mutate(req);
+    ambulo::v1::ClassifyContextResponse resp;
+    const grpc::Status st = Classify(req, &resp);
+    EXPECT_EQ(st.error_code(), c.code) << st.error_message();
+    EXPECT_NE(st.error_message().find(c.message), std::string::npos) << st.error_message();
+  }
+}
+
+TEST_F(ContextServiceTest, BadTrainInputGetsAClearStatus) {
+  const std::vector<motion::Session> sessions = MakeWorldSessions({});
+  ambulo::v1::TrainContextResponse resp;
+  grpc::Status st = Train(ambulo::v1::TrainContextRequest(), &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("sessions"), std::string::npos);
+
+  st = Train(TrainRequest(sessions, R"({"wifi_k": 0})", 1), &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("options_json.wifi_k"), std::string::npos) << st.error_message();
+  st = Train(TrainRequest(sessions, R"({"wifi_kk": 3})", 1), &resp);
+  EXPECT_NE(st.error_message().find("options_json.wifi_kk: unknown option"), std::string::npos);
+  st = Train(TrainRequest(sessions, "{not json", 1), &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  // Empty scans only: the Wi-Fi member has nothing to learn from.
+  st = Train(TrainRequest(MakeWorldSessions({.with_audio = false, .with_wifi = false}), R"({"members": "wifi"})", 1),
+             &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << st.error_message();
+
+  // Duplicate BSSID in one training scan.
+  auto req = TrainRequest(sessions, "", 1);
+  auto* w = req.mutable_sessions(1)->mutable_observations()->mutable_wifi();
+  w->set_bssid(1, w->bssid(0));
+  st = Train(req, &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("duplicate BSSID"), std::string::npos) << st.error_message();
+
+  // Sessions with different audio feature sets cannot train one audio member.
+  req = TrainRequest(sessions, "", 1);
+  req.mutable_sessions(2)->mutable_observations()->mutable_audio()->set_names(0, "mfcc0_mean");
+  st = Train(req, &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(st.error_message().find("sessions[2].observations.audio"), std::string::npos) << st.error_message();
+
+  // No context in any label.
+  req = TrainRequest(sessions, "", 1);
+  for (auto& ts : *req.mutable_sessions()) {
+    for (auto& l : *ts.mutable_labels()) l.clear_context();
+  }
+  st = Train(req, &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+}
+
+}  // namespace
+}  // namespace ambulo::services::context
