@@ -359,7 +359,8 @@ struct TrajectoryFlags {
   double window_s = mt::ZuptParams{}.window_s;
   double max_gap_s = mt::ReconstructOptions{}.max_gap_s;
   double rest_window_s = mt::ReconstructOptions{}.initial_rest_window_s;
-  std::vector<CLI::Option*> given;
+  double floor_sigma_m = 0.0;
+  CLI::Option* o_floor = nullptr;
   CLI::Option* o_method = nullptr;
   CLI::Option* o_zupt = nullptr;
   CLI::Option* o_acc = nullptr;
@@ -385,6 +386,8 @@ struct TrajectoryFlags {
     o_rest = cmd->add_option("--initial-rest-window", rest_window_s,
                     "a rest must start within this many seconds (0: no check)")
         ->capture_default_str();
+    o_floor = cmd->add_option("--floor-sigma", floor_sigma_m,
+                              "eskf: level-floor constraint, stance height sigma (m; 0 = off)");
   }
   // The flags given on the command line applied over `base` (the foot defaults, or the wrist
   // defaults of hand fusion).
@@ -398,6 +401,7 @@ struct TrajectoryFlags {
     if (set(o_window)) o.zupt.window_s = window_s;
     if (set(o_gap)) o.max_gap_s = max_gap_s;
     if (set(o_rest)) o.initial_rest_window_s = rest_window_s;
+    if (set(o_floor)) o.eskf.stance_height_sigma_m = floor_sigma_m;
     return o;
   }
 };
@@ -804,6 +808,97 @@ void AddEvalFusion(CLI::App& app) {
   });
 }
 
+// ---- eval gaitmap ------------------------------------------------------------------------------
+
+void AddEvalGaitmap(CLI::App& app) {
+  CLI::App* eval = Parent(app, "eval", "evaluate against a dataset's ground truth");
+  CLI::App* cmd = eval->add_subcommand(
+      "gaitmap", "gaitmap foot IMUs: stride length and per-stride trajectory error vs the markers");
+  auto dir = std::make_shared<std::string>();
+  auto json_file = std::make_shared<std::string>();
+  auto flags = std::make_shared<TrajectoryFlags>();
+  cmd->add_option("dir", *dir, "gaitmap-example folder")->required();
+  auto json_flag = std::make_shared<bool>(true);
+  cmd->add_flag("--json", *json_flag, "(the report is always JSON)");
+  cmd->add_option("--json-file", *json_file, "write the JSON report to this file");
+  flags->Add(cmd);
+  cmd->callback([=] {
+    const mt::ReconstructOptions options = flags->Options();
+    fs::path imu_file = fs::path(*dir) / "imu_sample.csv.xz";
+    if (!fs::exists(imu_file)) imu_file = fs::path(*dir) / "imu_sample.csv";
+    const std::vector<motion::ImuStream> imus = OrFail(ReadGaitmapImu(imu_file));
+    const std::vector<GaitmapStride> strides = OrFail(ReadGaitmapStrides(*dir));
+    json rows = json::array();
+    double sum_abs = 0, sum_sq = 0, sum_traj = 0, sum_len = 0, sum_signed = 0;
+    int count = 0;
+    json feet = json::array();
+    for (const motion::ImuStream& imu : imus) {
+      const mt::Trajectory tr = OrFail(mt::Reconstruct(imu, options));
+      feet.push_back({{"sensor", imu.sensor_id}, {"stationary_fraction", tr.stationary_fraction},
+                      {"distance_m", tr.distance_m}});
+      for (const GaitmapStride& s : strides) {
+        if (s.sensor != imu.sensor_id || s.reference_m.size() < 2) continue;
+        if (s.end >= static_cast<long>(tr.t.size())) continue;
+        const std::size_t a = static_cast<std::size_t>(s.start);
+        const Eigen::Vector3d p0 = tr.position_m[a];
+        // Our path relative to the stride start, at the reference's 100 Hz instants.
+        std::vector<Eigen::Vector3d> est;
+        for (std::size_t j = 0; j < s.reference_m.size(); ++j) {
+          const double x = static_cast<double>(s.start) + static_cast<double>(j) *
+                                                           kGaitmapRateHz / kGaitmapMocapRateHz;
+          const std::size_t k = std::min(static_cast<std::size_t>(x), tr.t.size() - 2);
+          const double f = std::clamp(x - static_cast<double>(k), 0.0, 1.0);
+          est.push_back((1 - f) * tr.position_m[k] + f * tr.position_m[k + 1] - p0);
+        }
+        // The reference is in the lab frame: align the heading (least-squares yaw about z).
+        double sxx = 0, sxy = 0;
+        for (std::size_t j = 0; j < est.size(); ++j) {
+          sxx += est[j].x() * s.reference_m[j].x() + est[j].y() * s.reference_m[j].y();
+          sxy += est[j].x() * s.reference_m[j].y() - est[j].y() * s.reference_m[j].x();
+        }
+        const double yaw = std::atan2(sxy, sxx);
+        const Eigen::Matrix3d rz = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+        double se = 0;
+        for (std::size_t j = 0; j < est.size(); ++j) se += (rz * est[j] - s.reference_m[j]).squaredNorm();
+        const double traj_rmse = std::sqrt(se / static_cast<double>(est.size()));
+        const Eigen::Vector3d d_est = tr.position_m[static_cast<std::size_t>(s.end)] - p0;
+        const double len_est = d_est.head<2>().norm();
+        const double len_ref = s.reference_m.back().head<2>().norm();
+        const double err = len_est - len_ref;
+        sum_abs += std::abs(err);
+        sum_signed += err;
+        sum_sq += err * err;
+        sum_traj += traj_rmse;
+        sum_len += len_ref;
+        ++count;
+        rows.push_back({{"s_id", s.s_id}, {"sensor", s.sensor},
+                        {"stride_length_m", len_est}, {"reference_stride_length_m", len_ref},
+                        {"stride_length_error_m", err}, {"trajectory_rmse_m", traj_rmse},
+                        {"height_change_m", d_est.z()},
+                        {"reference_height_change_m", s.reference_m.back().z()}});
+      }
+    }
+    if (count == 0) Fail(motion::NotFound(*dir + ": no strides with a reference"));
+    const double c = count;
+    std::fprintf(stderr,
+                 "gaitmap: %d strides, stride length error mean %.3f m, |mean| %.3f m, RMSE %.3f m "
+                 "(reference mean %.3f m); per-stride trajectory RMSE mean %.3f m\n",
+                 count, sum_signed / c, sum_abs / c, std::sqrt(sum_sq / c), sum_len / c, sum_traj / c);
+    EmitJson(json{{"dataset", "gaitmap-example (imu_sample, stride_events_sample, position_sample)"},
+                  {"method", std::string(mt::ReconstructMethodName(options.method))},
+                  {"zupt", std::string(mt::ZuptDetectorName(options.zupt.detector))},
+                  {"feet", feet},
+                  {"strides", count},
+                  {"stride_length_error_mean_m", sum_signed / c},
+                  {"stride_length_error_mean_abs_m", sum_abs / c},
+                  {"stride_length_rmse_m", std::sqrt(sum_sq / c)},
+                  {"reference_stride_length_mean_m", sum_len / c},
+                  {"trajectory_rmse_mean_m", sum_traj / c},
+                  {"per_stride", rows}},
+             *json_file);
+  });
+}
+
 }  // namespace
 
 void RegisterTrajectoryCommands(CLI::App& app) {
@@ -815,6 +910,7 @@ void RegisterTrajectoryCommands(CLI::App& app) {
   AddEvalTrajectory(app);
   AddSimulateHand(app);
   AddEvalFusion(app);
+  AddEvalGaitmap(app);
 }
 
 }  // namespace ambulo::cli::trajectory

@@ -3,6 +3,7 @@
 #include <lzma.h>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
@@ -250,6 +251,127 @@ StatusOr<OrientationReference> ReadOrientationReference(const fs::path& session_
     ref.movement.push_back(has_movement && v.size() > 5 ? (v[5] != 0.0 ? 1 : 0) : 1);
   }
   return ref;
+}
+
+namespace {
+
+std::vector<std::string> SplitCells(std::string_view line) {
+  std::vector<std::string> out;
+  std::size_t pos = 0;
+  while (pos <= line.size()) {
+    std::size_t end = line.find(',', pos);
+    if (end == std::string_view::npos) end = line.size();
+    out.emplace_back(line.substr(pos, end - pos));
+    pos = end + 1;
+  }
+  return out;
+}
+
+double ToDouble(const std::string& cell, bool* ok) {
+  char* stop = nullptr;
+  const double v = std::strtod(cell.c_str(), &stop);
+  *ok = !cell.empty() && stop == cell.c_str() + cell.size();
+  return v;
+}
+
+}  // namespace
+
+StatusOr<std::vector<motion::ImuStream>> ReadGaitmapImu(const fs::path& file) {
+  AMBULO_ASSIGN_OR_RETURN(std::string text, ReadFileMaybeXz(file));
+  const std::vector<std::string_view> lines = Lines(text);
+  if (lines.size() < 3) return motion::InvalidArgument(file.string() + ": no data rows");
+  const std::vector<std::string> sensors = SplitCells(lines[0]), axes = SplitCells(lines[1]);
+  if (sensors.size() != axes.size() || sensors.size() < 7) {
+    return motion::InvalidArgument(file.string() + ":1-2: expected a two-row gaitmap header");
+  }
+  const char* kAxes[6] = {"acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z"};
+  std::vector<motion::ImuStream> out;
+  std::vector<std::array<int, 6>> cols;
+  for (const char* name : {"left_sensor", "right_sensor"}) {
+    std::array<int, 6> c{};
+    for (int a = 0; a < 6; ++a) {
+      c[static_cast<std::size_t>(a)] = -1;
+      for (std::size_t k = 1; k < sensors.size(); ++k) {
+        if (sensors[k] == name && axes[k] == kAxes[a]) c[static_cast<std::size_t>(a)] = static_cast<int>(k);
+      }
+      if (c[static_cast<std::size_t>(a)] < 0) {
+        return motion::InvalidArgument(file.string() + ": no column " + name + "/" + kAxes[a]);
+      }
+    }
+    motion::ImuStream imu;
+    imu.sensor_id = name;
+    imu.location = std::string(name) == "left_sensor" ? "left_foot" : "right_foot";
+    imu.rate_hz = kGaitmapRateHz;
+    out.push_back(std::move(imu));
+    cols.push_back(c);
+  }
+  const double deg = std::numbers::pi / 180.0;
+  for (std::size_t i = 2; i < lines.size(); ++i) {
+    const std::vector<std::string> cells = SplitCells(lines[i]);
+    if (cells.size() != sensors.size()) {
+      return motion::InvalidArgument(file.string() + ":" + std::to_string(i + 1) + ": expected " +
+                                     std::to_string(sensors.size()) + " columns");
+    }
+    bool ok = true;
+    const double index = ToDouble(cells[0], &ok);
+    if (!ok) return motion::InvalidArgument(file.string() + ":" + std::to_string(i + 1) + ": bad index");
+    for (std::size_t s = 0; s < out.size(); ++s) {
+      out[s].t.push_back(index / kGaitmapRateHz);
+      for (int a = 0; a < 6; ++a) {
+        const double v = ToDouble(cells[static_cast<std::size_t>(cols[s][static_cast<std::size_t>(a)])], &ok);
+        if (!ok) {
+          return motion::InvalidArgument(file.string() + ":" + std::to_string(i + 1) + ": column " +
+                                         kAxes[a] + ": not a number");
+        }
+        out[s].data.push_back(static_cast<float>(a < 3 ? v : v * deg));
+      }
+    }
+  }
+  return out;
+}
+
+StatusOr<std::vector<GaitmapStride>> ReadGaitmapStrides(const fs::path& dir) {
+  AMBULO_ASSIGN_OR_RETURN(std::string events, ReadFileMaybeXz(dir / "stride_events_sample.csv"));
+  fs::path pos_file = dir / "position_sample.csv.xz";
+  if (!fs::exists(pos_file)) pos_file = dir / "position_sample.csv";
+  AMBULO_ASSIGN_OR_RETURN(std::string positions, ReadFileMaybeXz(pos_file));
+  std::vector<GaitmapStride> strides;
+  const std::vector<std::string_view> el = Lines(events);
+  if (el.empty() || el[0].rfind("s_id,foot,start,end", 0) != 0) {
+    return motion::InvalidArgument("stride_events_sample.csv:1: expected s_id,foot,start,end,...");
+  }
+  for (std::size_t i = 1; i < el.size(); ++i) {
+    const std::vector<std::string> c = SplitCells(el[i]);
+    bool a = true, b = true, d = true;
+    GaitmapStride s;
+    s.s_id = static_cast<int>(ToDouble(c[0], &a));
+    s.sensor = c.size() > 1 ? c[1] + "_sensor" : "";
+    s.start = c.size() > 3 ? static_cast<long>(ToDouble(c[2], &b)) : 0;
+    s.end = c.size() > 3 ? static_cast<long>(ToDouble(c[3], &d)) : 0;
+    if (c.size() < 4 || !a || !b || !d || s.end <= s.start) {
+      return motion::InvalidArgument("stride_events_sample.csv:" + std::to_string(i + 1) +
+                                     ": bad stride row");
+    }
+    strides.push_back(std::move(s));
+  }
+  const std::vector<std::string_view> pl = Lines(positions);
+  for (std::size_t i = 1; i < pl.size(); ++i) {
+    const std::vector<std::string> c = SplitCells(pl[i]);
+    bool ok[5] = {true, true, true, true, true};
+    if (c.size() < 6) return motion::InvalidArgument(pos_file.string() + ":" + std::to_string(i + 1) + ": expected 6 columns");
+    const int sid = static_cast<int>(ToDouble(c[1], &ok[0]));
+    const double x = ToDouble(c[3], &ok[1]), y = ToDouble(c[4], &ok[2]), z = ToDouble(c[5], &ok[3]);
+    if (!ok[0] || !ok[1] || !ok[2] || !ok[3]) {
+      return motion::InvalidArgument(pos_file.string() + ":" + std::to_string(i + 1) + ": not a number");
+    }
+    for (GaitmapStride& s : strides) {
+      if (s.s_id == sid && s.sensor == c[0]) {
+        s.reference_m.emplace_back(x, y, z);
+        break;
+      }
+    }
+  }
+  return strides;
 }
 
 }  // namespace ambulo::cli::trajectory

@@ -54,4 +54,24 @@ struct OrientationReference {
 motion::StatusOr<OrientationReference> ReadOrientationReference(
     const std::filesystem::path& session_dir);
 
+// gaitmap example data (mad-lab-fau/gaitmap example_data, MIT): foot IMUs with an optical
+// reference per stride. See ../shared/data/gaitmap-example/README.md.
+inline constexpr double kGaitmapRateHz = 204.8;
+inline constexpr double kGaitmapMocapRateHz = 100.0;
+
+// imu_sample.csv[.xz]: two header rows (sensor, axis), index column, acc (m/s²) and gyr (deg/s)
+// per sensor in any column order -> one stream per sensor ("left_sensor", "right_sensor"; locations
+// left_foot / right_foot), rad/s, t = index / 204.8 Hz.
+motion::StatusOr<std::vector<motion::ImuStream>> ReadGaitmapImu(const std::filesystem::path& file);
+
+struct GaitmapStride {
+  int s_id = 0;
+  std::string sensor;        // "left_sensor" | "right_sensor"
+  long start = 0, end = 0;   // IMU sample indices (mid-stance to mid-stance)
+  std::vector<Eigen::Vector3d> reference_m;  // heel marker relative to the stride start, 100 Hz
+};
+
+// stride_events_sample.csv + position_sample.csv[.xz] of a gaitmap folder, joined on s_id.
+motion::StatusOr<std::vector<GaitmapStride>> ReadGaitmapStrides(const std::filesystem::path& dir);
+
 }  // namespace ambulo::cli::trajectory

@@ -203,7 +203,23 @@ StatusOr<Trajectory> Eskf(const ImuStream& imu, const ReconstructOptions& o,
       q = (QuatFromRotationVector(dx.segment<3>(6)) * q).normalized();
       ba += dx.segment<3>(9);
       bg += dx.segment<3>(12);
-      if (smooth) updates[k] = dx.cast<float>();
+      Vec15 total = dx;
+      if (e.stance_height_sigma_m > 0) {
+        // Level floor: p_z = 0 during stance (scalar update after the velocity update).
+        const double rh = e.stance_height_sigma_m * e.stance_height_sigma_m;
+        const Vec15 kz = P.col(2) / (P(2, 2) + rh);
+        const Vec15 dz = kz * (0.0 - p.z());
+        Mat15 ikz = Mat15::Identity();
+        ikz.col(2) -= kz;
+        P = ikz * P * ikz.transpose() + kz * rh * kz.transpose();
+        p += dz.segment<3>(0);
+        v += dz.segment<3>(3);
+        q = (QuatFromRotationVector(dz.segment<3>(6)) * q).normalized();
+        ba += dz.segment<3>(9);
+        bg += dz.segment<3>(12);
+        total += dz;
+      }
+      if (smooth) updates[k] = total.cast<float>();
     }
     P = 0.5 * (P + P.transpose()).eval();
     tr.position_m[k] = p;

@@ -49,6 +49,10 @@ struct EskfParams {
   double init_gyro_bias_rad_s = 0.2 * 3.14159265358979 / 180.0;
   // Zero-velocity measurement noise.
   double zupt_sigma_m_s = 0.01;
+  // Level-floor constraint (off when 0): during every stance the height is measured as that of
+  // the start (0) with this standard deviation (m). Valid only for walks on one level floor;
+  // an assumption about the place, not about the sensor, so it is off by default.
+  double stance_height_sigma_m = 0.0;
 };
 
 struct ReconstructOptions {

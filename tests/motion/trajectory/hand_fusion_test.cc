@@ -75,7 +75,7 @@ TEST(HandSimulator, IsDeterministicAndBlockingChangesOnlyTheTracker) {
 }
 
 TEST(ClockSync, RecoversTheTrackerOffsetFromTheTaps) {
-  for (double offset : {-3.2, 0.0, 0.37}) {
+  for (double offset : {-3.2, 0.0, 0.37, 5.5}) {
     HandSimParams p;
     p.seed = 5;
     p.clock_offset_s = offset;

@@ -1,6 +1,7 @@
 // Regression guards on the public datasets (AMBULO_DATA, default ../shared/data): BROAD for the
-// attitude filter, x-io Gait-Tracking for dead reckoning. Thresholds are a little above the
+// attitude filter, x-io Gait-Tracking and gaitmap for dead reckoning. Thresholds are a little above the
 // values measured when the test was written (docs/evaluation-trajectory.md).
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -60,6 +61,47 @@ TEST(XioRealData, ClosedLoopWalksEndNearTheStart) {
     EXPECT_LT(tr->final_position_m.norm(), guard) << name;
     EXPECT_GT(tr->distance_m, 10.0) << name;
   }
+}
+
+TEST(XioRealData, LevelFloorConstraintRemovesTheVerticalDrift) {
+  const fs::path dir = DataRoot() / "xio-gait-tracking";
+  if (!fs::exists(dir)) GTEST_SKIP() << "x-io data not found at " << dir << " (set AMBULO_DATA)";
+  auto imu = cli::trajectory::ReadXioWalk(dir / "short_walk.csv.xz");
+  ASSERT_TRUE(imu.ok()) << imu.status().ToString();
+  motion::trajectory::ReconstructOptions o;
+  auto free = motion::trajectory::Reconstruct(*imu, o);
+  o.eskf.stance_height_sigma_m = 0.01;
+  auto floor = motion::trajectory::Reconstruct(*imu, o);
+  ASSERT_TRUE(free.ok() && floor.ok());
+  EXPECT_GT(std::abs(free->final_position_m.z()), 0.1);  // the drift the constraint addresses
+  EXPECT_LT(std::abs(floor->final_position_m.z()), 0.01);
+  EXPECT_LT(floor->final_position_m.norm(), 0.2);
+}
+
+TEST(GaitmapRealData, StrideLengthsMatchTheMarkers) {
+  const fs::path dir = DataRoot() / "gaitmap-example";
+  if (!fs::exists(dir)) GTEST_SKIP() << "gaitmap data not found at " << dir << " (set AMBULO_DATA)";
+  auto imus = cli::trajectory::ReadGaitmapImu(dir / "imu_sample.csv.xz");
+  ASSERT_TRUE(imus.ok()) << imus.status().ToString();
+  auto strides = cli::trajectory::ReadGaitmapStrides(dir);
+  ASSERT_TRUE(strides.ok()) << strides.status().ToString();
+  ASSERT_EQ(imus->size(), 2u);
+  double sq = 0.0;
+  int n = 0;
+  for (const motion::ImuStream& imu : *imus) {
+    auto tr = motion::trajectory::Reconstruct(imu, {});
+    ASSERT_TRUE(tr.ok()) << tr.status().ToString();
+    for (const auto& s : *strides) {
+      if (s.sensor != imu.sensor_id || s.reference_m.empty()) continue;
+      const Eigen::Vector3d d = tr->position_m[static_cast<std::size_t>(s.end)] -
+                                tr->position_m[static_cast<std::size_t>(s.start)];
+      const double e = d.head<2>().norm() - s.reference_m.back().head<2>().norm();
+      sq += e * e;
+      ++n;
+    }
+  }
+  EXPECT_EQ(n, 57);
+  EXPECT_LT(std::sqrt(sq / n), 0.07);  // measured 0.057 m on strides of 1.34 m
 }
 
 }  // namespace
