@@ -7,12 +7,15 @@
 //   - service_inprocess: ContextServiceImpl::ClassifyRequest (proto in, proto out: conversion,
 //     windowing, committee, posteriors, schedule) without the network;
 //   - service_grpc: the Classify RPC over loopback to an in-process server, one caller.
+// Rates are windows per CPU second of the whole process (pinned to one CPU, so client and server
+// threads share that core) and per wall-clock second; ratios use CPU time.
 //
-// Not a test: run `build/bin/context_bench [--users N --days N --seconds S]` (see
+// Not a test: run `build/bin/context_bench [--users N --days N --seconds S] [--root DIR]` (see
 // docs/evaluation-context.md). The process pins itself to one CPU. Training data: the synthetic
 // world of tests/services/context/world.h (per user: 3 places, 6 labelled hours a day, a Wi-Fi
 // scan every 20 s, audio every 10 s); the test day is a held-out day of every user.
 #include <sched.h>
+#include <time.h>
 
 #include <algorithm>
 #include <chrono>
@@ -27,6 +30,8 @@
 #include <CLI/CLI.hpp>
 #include <grpcpp/grpcpp.h>
 
+#include "clients/context/dataset.h"
+#include "clients/context/importers.h"
 #include "motion/context/baseline.h"
 #include "motion/context/committee.h"
 #include "motion/context/members.h"
@@ -44,22 +49,32 @@ namespace v1 = ambulo::v1;
 using Clock = std::chrono::steady_clock;
 
 struct Rate {
-  double per_s = 0;
+  double per_cpu_s = 0;   // windows per second of process CPU time (the process is on one CPU)
+  double per_wall_s = 0;  // windows per wall-clock second (lower when the CPU is shared)
   long long windows = 0;
-  double seconds = 0;
 };
 
-// Repeats `run` (which classifies `windows_per_run` windows) for at least `min_s` seconds.
+double ProcessCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// Repeats `run` (which classifies `windows_per_run` windows) for at least `min_s` CPU seconds.
 Rate Measure(const std::function<void()>& run, long long windows_per_run, double min_s) {
   run();  // warm-up (and model cache fill for the service)
   Rate r;
-  const auto t0 = Clock::now();
+  const auto w0 = Clock::now();
+  const double c0 = ProcessCpuSeconds();
+  double cpu = 0;
   do {
     run();
     r.windows += windows_per_run;
-    r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  } while (r.seconds < min_s);
-  r.per_s = static_cast<double>(r.windows) / r.seconds;
+    cpu = ProcessCpuSeconds() - c0;
+  } while (cpu < min_s);
+  const double wall = std::chrono::duration<double>(Clock::now() - w0).count();
+  r.per_cpu_s = static_cast<double>(r.windows) / cpu;
+  r.per_wall_s = static_cast<double>(r.windows) / wall;
   return r;
 }
 
@@ -81,12 +96,47 @@ int main(int argc, char** argv) {
   app.add_option("--users", users, "users in the synthetic world")->capture_default_str();
   app.add_option("--days", days, "training days per user")->capture_default_str();
   app.add_option("--seconds", seconds, "minimum time per measurement")->capture_default_str();
+  std::string root;
+  app.add_option("--root", root,
+                 "instead: a folder of session directories (e.g. `ambulo import extrasensory`); trains "
+                 "on every labelled window and classifies them all (committee and forest only)");
+  std::string extrasensory;
+  app.add_option("--extrasensory", extrasensory, "as --root, on the ExtraSensory folder itself (imported in memory)");
   CLI11_PARSE(app, argc, argv);
 
   cpu_set_t one;
   CPU_ZERO(&one);
   CPU_SET(0, &one);
   const bool pinned = sched_setaffinity(0, sizeof(one), &one) == 0;
+
+  if (!root.empty() || !extrasensory.empty()) {
+    std::vector<ambulo::cli::context::ImportedSession> sessions;
+    if (!extrasensory.empty()) {
+      sessions = OrDie(ambulo::cli::context::ImportExtraSensory(extrasensory), "extrasensory");
+      root = extrasensory;
+    } else {
+      for (const auto& dir : OrDie(ambulo::cli::context::FindSessionDirs(root), "root")) {
+        sessions.push_back(OrDie(ambulo::cli::context::ReadContextSession(dir), "session"));
+      }
+    }
+    const auto wd = OrDie(ambulo::cli::context::BuildWindows(sessions, {}), "windows");
+    const mc::ContextModel model = OrDie(mc::TrainContextModel(wd.data, mc::ContextParams{}), "train");
+    mc::ContextData unlabelled = wd.data;
+    unlabelled.labels.clear();
+    const long long n = static_cast<long long>(wd.data.windows.size());
+    const Rate committee =
+        Measure([&] { (void)OrDie(mc::ClassifyContext(model, unlabelled), "classify"); }, n, seconds);
+    const mc::BaselineModel forest = OrDie(mc::TrainBaseline(wd.data, mc::ContextParams{}, mc::ForestParams{}), "rf");
+    const Rate rf = Measure([&] { (void)OrDie(mc::PredictBaseline(forest, unlabelled), "rf"); }, n, seconds);
+    std::printf("{\"pinned_one_cpu\": %s, \"root\": \"%s\", \"windows\": %lld,\n", pinned ? "true" : "false",
+                root.c_str(), n);
+    std::printf("  \"committee\": {\"windows_per_cpu_s\": %.0f, \"windows_per_wall_s\": %.0f},\n",
+                committee.per_cpu_s, committee.per_wall_s);
+    std::printf("  \"baseline_forest\": {\"windows_per_cpu_s\": %.0f, \"windows_per_wall_s\": %.0f, "
+                "\"ratio_to_committee\": %.3f}\n}\n",
+                rf.per_cpu_s, rf.per_wall_s, rf.per_cpu_s / committee.per_cpu_s);
+    return 0;
+  }
 
   const auto train_sessions = ambulo::testing::MakeWorldSessions({.users = users, .days = days, .seed = 11});
   const auto test_sessions = ambulo::testing::MakeWorldSessions({.users = users, .days = 1, .seed = 99});
@@ -189,8 +239,9 @@ int main(int argc, char** argv) {
   std::printf("{\"pinned_one_cpu\": %s, \"train_windows\": %zu, \"test_windows\": %lld, \"model_bytes\": %zu,\n",
               pinned ? "true" : "false", train_data.windows.size(), n, trained.model().payload().size());
   auto line = [&](const char* name, const Rate& r, bool last) {
-    std::printf("  \"%s\": {\"windows_per_s\": %.0f, \"ratio_to_committee\": %.3f}%s\n", name, r.per_s,
-                r.per_s / committee.per_s, last ? "" : ",");
+    std::printf("  \"%s\": {\"windows_per_cpu_s\": %.0f, \"windows_per_wall_s\": %.0f, "
+                "\"ratio_to_committee\": %.3f}%s\n",
+                name, r.per_cpu_s, r.per_wall_s, r.per_cpu_s / committee.per_cpu_s, last ? "" : ",");
   };
   line("committee", committee, false);
   line("baseline_forest", baseline_forest, false);
