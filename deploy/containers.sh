@@ -112,7 +112,7 @@ image_exists() { docker image inspect "$1" >/dev/null 2>&1; }
 
 # --- base image -------------------------------------------------------------------------------
 
-BASE_TAR=$CACHE/base-bookworm-minbase.tar
+BASE_TAR=$CACHE/base-bookworm-minbase-${AMBULO_BASE_SOURCES:-debootstrap}.tar
 
 mirror() {
   local m=""
@@ -125,12 +125,15 @@ mirror() {
   echo "${m:-http://deb.debian.org/debian}"
 }
 
-# Turns a debootstrapped rootfs into the cached tarball: the host's apt sources (so images get
-# the same suites, updates and security fixes as the host build, and the same compiler), no apt
-# lists or caches.
+# Turns a debootstrapped rootfs into the cached tarball (no apt lists or caches, no docs).
+# Apt sources: AMBULO_BASE_SOURCES=debootstrap (default) keeps debootstrap's `bookworm main`,
+# the current point release, which is what a freshly installed host build machine has, so the
+# builder compiles with the same headers as the host and its ccache hits; `host` copies the
+# host's sources (with bookworm-updates and -security) for images that carry every security fix
+# (then expect ccache misses when the host is older, e.g. libc6-dev from -security).
 package_rootfs() {
   local rootfs=$1
-  if [ -f /etc/apt/sources.list.d/debian.sources ]; then
+  if [ "${AMBULO_BASE_SOURCES:-debootstrap}" = host ] && [ -f /etc/apt/sources.list.d/debian.sources ]; then
     cp /etc/apt/sources.list.d/debian.sources "$rootfs/etc/apt/sources.list.d/debian.sources"
     rm -f "$rootfs/etc/apt/sources.list"
   fi
@@ -194,6 +197,11 @@ stage_context() {
     *) die "AMBULO_CONTAINER_SOURCE must be worktree or head" ;;
   esac
   rm -rf "$CONTEXT/src/gateway/web" "$CONTEXT/src/tests/dashboard"
+  local var
+  : > "$CONTEXT/locale.env"
+  for var in LANG LC_ALL LC_CTYPE LC_MESSAGES; do
+    if [ -n "${!var+x}" ]; then printf "%s='%s'\n" "$var" "${!var}" >> "$CONTEXT/locale.env"; fi
+  done
   local cc
   cc=$(host_ccache_dir)
   if [ -n "$cc" ] && [ -d "$cc" ]; then

@@ -6,6 +6,8 @@
 #   ccache/   a copy of the host's ccache directory (may be empty). With CCACHE_BASEDIR the
 #             compiler command lines are relative, so objects the host build compiled are hits
 #             here even though the paths differ; misses are compiled for real.
+#   locale.env  the host's LANG / LC_* variables that are set: ccache hashes them, so the
+#             build must see the same ones as the host build for its objects to hit.
 ARG BASE=localhost/ambulo/base:bookworm
 FROM ${BASE}
 
@@ -22,6 +24,7 @@ RUN apt-get update -q \
  && rm -rf /var/lib/apt/lists/*
 
 COPY ccache /ccache
+COPY locale.env /locale.env
 COPY src /src
 ENV CCACHE_DIR=/ccache CCACHE_BASEDIR=/src CCACHE_NOHASHDIR=1 CCACHE_MAXSIZE=20G
 
@@ -30,7 +33,8 @@ ENV CCACHE_DIR=/ccache CCACHE_BASEDIR=/src CCACHE_NOHASHDIR=1 CCACHE_MAXSIZE=20G
 # command lines equal the host's and ccache can hit.
 ARG JOBS=2
 ARG TARGETS="ambulo-gateway ambulo-worker ambulo-context ambulo-activity ambulo-calibration ambulo-trajectory ambulo-health-probe ambulo"
-RUN ccache --zero-stats >/dev/null \
+RUN set -a && . /locale.env && set +a \
+ && ccache --zero-stats >/dev/null \
  && cmake -S /src -B /src/build -DCMAKE_BUILD_TYPE=RelWithDebInfo \
       -DCMAKE_CXX_COMPILER_LAUNCHER=ccache >/tmp/configure.log \
  && cmake --build /src/build -j"${JOBS}" --target ${TARGETS} \
