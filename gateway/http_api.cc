@@ -63,6 +63,9 @@ const char* CodeForHttp(int http) {
 
 HttpApi::HttpApi(Ingest* ingest, GatewayMetrics* metrics)
     : ingest_(ingest), metrics_(metrics), server_(std::make_unique<httplib::Server>()) {
+  // Headers and body go out in separate writes; without TCP_NODELAY, Nagle's algorithm and the
+  // peer's delayed ACK add ~40 ms to every keep-alive response.
+  server_->set_tcp_nodelay(true);
   Register();
 }
 

@@ -29,6 +29,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--query-rate-limit", o.query.rate_limit,
                  "query requests/s per user (0 = unlimited)")->capture_default_str();
+  app.add_option("--audit-sync-commit", o.query.audit_synchronous_commit,
+                 "a query returns only once its audit entries are flushed to disk (true) or "
+                 "commits them asynchronously (false)")->capture_default_str();
   app.add_option("--auth-cache-ttl", o.auth_cache_ttl_s,
                  "seconds a user token lookup is cached (0 = no cache)")->capture_default_str();
   app.add_option("--web-root", o.web_root,

@@ -163,7 +163,7 @@ StatusOr<std::vector<std::string>> DecodePageToken(std::string_view token, std::
 }
 
 QueryApi::QueryApi(db::Pool* pool, UserAuthenticator* auth, QueryOptions options)
-    : pool_(pool), auth_(auth), limiter_(options.rate_limit, options.rate_burst) {}
+    : pool_(pool), auth_(auth), options_(options), limiter_(options.rate_limit, options.rate_burst) {}
 
 StatusOr<QueryUser> QueryApi::Authenticate(std::string_view authorization) {
   AMBULO_ASSIGN_OR_RETURN(QueryUser user, auth_->Authenticate(authorization));
@@ -173,6 +173,12 @@ StatusOr<QueryUser> QueryApi::Authenticate(std::string_view authorization) {
                       " requests/s exceeded for " + user.Actor());
   }
   return user;
+}
+
+StatusOr<db::Transaction> QueryApi::Begin(db::Connection& conn) {
+  AMBULO_ASSIGN_OR_RETURN(db::Transaction tx, db::Transaction::Begin(conn));
+  if (!options_.audit_synchronous_commit) AMBULO_RETURN_IF_ERROR(db::UseAsyncCommit(conn));
+  return tx;
 }
 
 Status QueryApi::Deny(db::Connection& conn, const QueryUser& user, std::string_view method,
@@ -228,7 +234,7 @@ StatusOr<v1::ListPatientsResponse> QueryApi::ListPatients(const QueryUser& user,
   AMBULO_ASSIGN_OR_RETURN(auto handle, pool_->Acquire());
   db::Connection& conn = *handle;
   AMBULO_RETURN_IF_ERROR(Study(conn, user, kMethod, request.study_id()));
-  AMBULO_ASSIGN_OR_RETURN(auto tx, db::Transaction::Begin(conn));
+  AMBULO_ASSIGN_OR_RETURN(auto tx, Begin(conn));
   AMBULO_ASSIGN_OR_RETURN(db::PatientPage page,
                           db::ListStudyPatients(conn, request.study_id(), user.pseudonymous(),
                                                 after, limit));
@@ -275,7 +281,7 @@ StatusOr<v1::GetTimelineResponse> QueryApi::GetTimeline(const QueryUser& user,
   AMBULO_ASSIGN_OR_RETURN(auto handle, pool_->Acquire());
   db::Connection& conn = *handle;
   AMBULO_ASSIGN_OR_RETURN(db::PatientRef p, Patient(conn, user, kMethod, request.patient_id()));
-  AMBULO_ASSIGN_OR_RETURN(auto tx, db::Transaction::Begin(conn));
+  AMBULO_ASSIGN_OR_RETURN(auto tx, Begin(conn));
   AMBULO_ASSIGN_OR_RETURN(db::TimelinePage page,
                           db::GetTimeline(conn, p.patient_id, request.range().start_unix_us(),
                                           request.range().end_unix_us(), bouts, contexts, limit));
@@ -338,7 +344,7 @@ StatusOr<v1::GetDailySummariesResponse> QueryApi::GetDailySummaries(
   AMBULO_ASSIGN_OR_RETURN(auto handle, pool_->Acquire());
   db::Connection& conn = *handle;
   AMBULO_ASSIGN_OR_RETURN(db::PatientRef p, Patient(conn, user, kMethod, request.patient_id()));
-  AMBULO_ASSIGN_OR_RETURN(auto tx, db::Transaction::Begin(conn));
+  AMBULO_ASSIGN_OR_RETURN(auto tx, Begin(conn));
   AMBULO_ASSIGN_OR_RETURN(db::DailyPage page,
                           db::GetDailySummaries(conn, p.patient_id, request.from_day(),
                                                 request.to_day(), after, limit));
@@ -388,7 +394,7 @@ StatusOr<v1::ListAlertsResponse> QueryApi::ListAlerts(const QueryUser& user,
     }
     filter.patient_id = p.patient_id;
   }
-  AMBULO_ASSIGN_OR_RETURN(auto tx, db::Transaction::Begin(conn));
+  AMBULO_ASSIGN_OR_RETURN(auto tx, Begin(conn));
   AMBULO_ASSIGN_OR_RETURN(db::AlertPage page, db::ListAlerts(conn, filter, cursor, limit));
   v1::ListAlertsResponse out;
   for (const auto& a : page.alerts) ToProto(user, a, out.add_alerts());
@@ -413,7 +419,7 @@ StatusOr<v1::SessionDetail> QueryApi::GetSession(const QueryUser& user,
   if (request.session_id().empty()) return motion::InvalidArgument("session_id is required");
   AMBULO_ASSIGN_OR_RETURN(auto handle, pool_->Acquire());
   db::Connection& conn = *handle;
-  AMBULO_ASSIGN_OR_RETURN(auto tx, db::Transaction::Begin(conn));
+  AMBULO_ASSIGN_OR_RETURN(auto tx, Begin(conn));
   AMBULO_ASSIGN_OR_RETURN(db::SessionDetailRow d, db::GetSessionDetail(conn, request.session_id()));
   if (!user.admin()) {
     AMBULO_ASSIGN_OR_RETURN(db::PatientRef p, db::ResolvePatient(conn, d.patient_id, false));
@@ -486,7 +492,7 @@ StatusOr<v1::GetCohortResponse> QueryApi::GetCohort(const QueryUser& user,
   AMBULO_ASSIGN_OR_RETURN(auto handle, pool_->Acquire());
   db::Connection& conn = *handle;
   AMBULO_RETURN_IF_ERROR(Study(conn, user, kMethod, request.study_id()));
-  AMBULO_ASSIGN_OR_RETURN(auto tx, db::Transaction::Begin(conn));
+  AMBULO_ASSIGN_OR_RETURN(auto tx, Begin(conn));
   AMBULO_ASSIGN_OR_RETURN(db::CohortPage page,
                           db::GetCohort(conn, request.study_id(), request.from_day(),
                                         request.to_day(), cursor, limit));

@@ -58,6 +58,9 @@ motion::StatusOr<std::vector<std::string>> DecodePageToken(std::string_view toke
 struct QueryOptions {
   double rate_limit = 0.0;  // requests/s per user (0 = unlimited)
   double rate_burst = 0.0;  // 0 = max(1, 2 x rate)
+  // true: a read returns only once its audit entries are on disk (one fsync per request);
+  // false: db::UseAsyncCommit (entries written in the same transaction, flushed within ~0.6 s).
+  bool audit_synchronous_commit = true;
 };
 
 class QueryApi {
@@ -90,12 +93,15 @@ class QueryApi {
                                                     std::string_view id);
   motion::Status Study(storage::db::Connection& conn, const QueryUser& user,
                        std::string_view method, const std::string& study_id);
+  // A transaction for a read and its audit entries (commit mode per QueryOptions).
+  motion::StatusOr<storage::db::Transaction> Begin(storage::db::Connection& conn);
   motion::Status Deny(storage::db::Connection& conn, const QueryUser& user,
                       std::string_view method, std::string_view patient_id,
                       std::string_view study_id, std::string message);
 
   storage::db::Pool* pool_;
   UserAuthenticator* auth_;
+  QueryOptions options_;
   RateLimiter limiter_;
 };
 

@@ -43,6 +43,11 @@ motion::Status RecordAuditBatch(Connection& conn, std::string_view actor, std::s
       .status();
 }
 
+motion::Status UseAsyncCommit(Connection& conn) {
+  if (!conn.InTransaction()) return motion::FailedPrecondition("UseAsyncCommit outside a transaction");
+  return conn.Exec("SET LOCAL synchronous_commit = off");
+}
+
 motion::StatusOr<std::vector<AuditEntry>> ListAudit(Connection& conn, const AuditFilter& filter) {
   if (filter.limit < 1) return motion::InvalidArgument("limit must be at least 1");
   AMBULO_ASSIGN_OR_RETURN(

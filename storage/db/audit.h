@@ -26,6 +26,12 @@ motion::Status RecordAuditBatch(Connection& conn, std::string_view actor, std::s
                                 const std::vector<std::string>& patient_ids,
                                 std::string_view detail_json = "{}");
 
+// Inside a transaction: lets its COMMIT return before the WAL is flushed to disk
+// (SET LOCAL synchronous_commit = off). The entries are still written in the same transaction as
+// the read; only a crash of the database server itself within about 3 x wal_writer_delay (default
+// 200 ms) of the commit can lose them. Saves one fsync per audited read (see docs/query.md).
+motion::Status UseAsyncCommit(Connection& conn);
+
 struct AuditEntry {
   std::int64_t audit_id = 0;
   std::int64_t at_us = 0;  // unix microseconds
