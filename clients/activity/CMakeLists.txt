@@ -6,5 +6,5 @@ add_library(ambulo_cli_activity
 target_include_directories(ambulo_cli_activity PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(ambulo_cli_activity
   PUBLIC ambulo_motion CLI11::CLI11 nlohmann_json::nlohmann_json
-  PRIVATE ambulo_format ambulo_proto PkgConfig::LZMA OpenSSL::Crypto)
+  PRIVATE ambulo_format ambulo_proto ambulo_activity_codec PkgConfig::LZMA)
 ambulo_target_warnings(ambulo_cli_activity)

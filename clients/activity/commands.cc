@@ -1,10 +1,9 @@
 #include "clients/command_util.h"
 #include "clients/activity/commands.h"
 
-#include <openssl/sha.h>
-
 #include <algorithm>
 #include <chrono>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +15,7 @@
 #include "ambulo/v1/common.pb.h"
 #include "clients/activity/dsads_reader.h"
 #include "motion/activity/dsads.h"
+#include "services/activity/model_codec.h"
 #include "storage/format/session_dir.h"
 
 namespace ambulo::cli::activity {
@@ -110,50 +110,47 @@ struct DataArgs {
   }
 };
 
-StatusOr<ma::StructureNode> ParseNode(const json& j) {
-  if (j.is_string()) return ma::StructureNode{j.get<std::string>(), {}};
-  if (!j.is_object() || !j.contains("children") || !j["children"].is_array()) {
-    return motion::InvalidArgument("structure node must be a class name or {name, children}");
-  }
-  ma::StructureNode node;
-  node.name = j.value("name", std::string("node"));
-  for (const json& c : j["children"]) {
-    AMBULO_ASSIGN_OR_RETURN(ma::StructureNode child, ParseNode(c));
-    node.children.push_back(std::move(child));
-  }
-  if (node.children.empty()) return motion::InvalidArgument("structure node '" + node.name + "' has no children");
-  return node;
+// A scenario by name or from a JSON file.
+StatusOr<ma::Scenario> ScenarioArg(const std::string& arg) {
+  if (arg == "thesis" || arg == "dsads" || arg == "none" || arg.empty()) return ma::ScenarioByName(arg);
+  AMBULO_ASSIGN_OR_RETURN(std::string text, ReadFile(arg));
+  json j = json::parse(text, nullptr, false);
+  if (j.is_discarded()) return motion::InvalidArgument(arg + " is not valid JSON");
+  return services::activity::ParseScenarioJson(j);
 }
 
-std::string Sha256Hex(const std::string& bytes) {
-  unsigned char d[SHA256_DIGEST_LENGTH];
-  SHA256(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(), d);
-  std::string hex;
-  char buf[3];
-  for (unsigned char c : d) {
-    std::snprintf(buf, sizeof buf, "%02x", c);
-    hex += buf;
-  }
-  return hex;
-}
-
-json ReportJson(const ma::TrainReport& report) {
-  json j;
-  j["chosen"] = report.chosen;
-  j["structures"] = json::array();
-  for (const ma::StructureReport& s : report.structures) {
-    json js{{"name", s.name}, {"accepted", s.accepted}, {"reason", s.reason}};
-    js["nodes"] = json::array();
-    for (const ma::NodeReport& n : s.nodes) {
-      json jn{{"name", n.name},
-              {"rule", std::string(ma::RuleTypeName(n.rule))},
-              {"error", n.error},
-              {"features", n.features}};
-      js["nodes"].push_back(std::move(jn));
+// Context estimates from JSON: [{"start_s": 0, "end_s": 10, "posterior": {"home": 0.9, ...}}, ...].
+StatusOr<std::vector<ma::ContextEstimate>> ContextsJson(const std::string& text) {
+  json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_array()) return motion::InvalidArgument("contexts file must be a JSON array");
+  std::vector<ma::ContextEstimate> out;
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const json& e = j[i];
+    if (!e.is_object() || !e.contains("posterior") || !e["posterior"].is_object() ||
+        !e.value("start_s", json()).is_number() || !e.value("end_s", json()).is_number()) {
+      return motion::InvalidArgument("contexts[" + std::to_string(i) + "] needs start_s, end_s, posterior");
     }
-    j["structures"].push_back(std::move(js));
+    ma::ContextEstimate c{e["start_s"].get<double>(), e["end_s"].get<double>(), {}};
+    for (const auto& [name, p] : e["posterior"].items()) {
+      if (!p.is_number()) return motion::InvalidArgument("contexts[" + std::to_string(i) + "].posterior." + name + " is not a number");
+      c.posterior.emplace_back(name, p.get<double>());
+    }
+    out.push_back(std::move(c));
   }
-  return j;
+  return out;
+}
+
+std::vector<double> SplitDoubles(const std::string& s) {
+  std::vector<double> out;
+  for (const std::string& item : SplitList(s)) {
+    char* end = nullptr;
+    const double v = std::strtod(item.c_str(), &end);
+    if (end == item.c_str() || *end != '\0' || !(v > 0) || v > 1) {
+      Fail(motion::InvalidArgument("'" + item + "' is not an accuracy in (0, 1]"));
+    }
+    out.push_back(v);
+  }
+  return out;
 }
 
 void Emit(const json& j, bool as_json) {
@@ -167,25 +164,7 @@ void Emit(const json& j, bool as_json) {
 }  // namespace
 
 StatusOr<std::vector<ma::CandidateStructure>> ParseStructuresJson(const std::string& text) {
-  json j = json::parse(text, nullptr, false);
-  if (j.is_discarded()) return motion::InvalidArgument("structure file is not valid JSON");
-  std::vector<json> items;
-  if (j.is_object() && j.contains("structures")) {
-    if (!j["structures"].is_array()) return motion::InvalidArgument("'structures' must be an array");
-    for (const json& s : j["structures"]) items.push_back(s);
-  } else {
-    items.push_back(j);
-  }
-  std::vector<ma::CandidateStructure> out;
-  for (const json& s : items) {
-    if (!s.is_object() || !s.contains("tree")) return motion::InvalidArgument("a structure needs a 'tree'");
-    ma::CandidateStructure c;
-    c.name = s.value("name", "structure" + std::to_string(out.size()));
-    AMBULO_ASSIGN_OR_RETURN(c.root, ParseNode(s["tree"]));
-    if (c.root.is_leaf()) return motion::InvalidArgument("structure '" + c.name + "' is a single leaf");
-    out.push_back(std::move(c));
-  }
-  return out;
+  return services::activity::ParseStructuresJson(text);
 }
 
 json MetricsJson(const ma::EvalMetrics& m, const std::vector<std::string>& class_names) {
@@ -206,33 +185,15 @@ json MetricsJson(const ma::EvalMetrics& m, const std::vector<std::string>& class
 }
 
 std::string ModelFileBytes(const ma::ActivityModel& model, const std::string& report_json) {
-  const std::string payload = ma::SerializeActivityModel(model);
-  v1::Model m;
-  m.set_kind(model.patient_id.empty() ? "activity" : "activity_personalization");
-  m.set_version("activity/" + std::to_string(ma::kActivityModelVersion) + ":" +
-                Sha256Hex(payload).substr(0, 16));
-  m.set_schema_version(ma::kActivityModelVersion);
-  m.set_payload(payload);
-  m.set_training_report_json(report_json);
-  m.set_patient_id(model.patient_id);
   std::string out;
-  m.SerializeToString(&out);
+  services::activity::ToModelProto(model, report_json).SerializeToString(&out);
   return out;
 }
 
 StatusOr<ma::ActivityModel> ParseModelFile(const std::string& bytes) {
   v1::Model m;
   if (!m.ParseFromString(bytes)) return motion::DataLoss("model file is not an ambulo.v1.Model");
-  if (m.kind() != "activity" && m.kind() != "activity_personalization") {
-    return motion::FailedPrecondition("model kind '" + m.kind() + "' is not an activity model");
-  }
-  if (m.schema_version() != ma::kActivityModelVersion) {
-    return motion::FailedPrecondition("activity model schema version " +
-                                      std::to_string(m.schema_version()) +
-                                      " is not supported (this build reads version " +
-                                      std::to_string(ma::kActivityModelVersion) + ")");
-  }
-  return ma::ParseActivityModel(m.payload());
+  return services::activity::FromModelProto(m, "model file");
 }
 
 void RegisterActivityCommands(CLI::App& app) {
@@ -273,9 +234,14 @@ void RegisterActivityCommands(CLI::App& app) {
     cmd->add_option("--th-err", *th_err, "largest node error a structure may have");
     auto rules = std::make_shared<std::string>();
     auto svm_all_only = std::make_shared<bool>(false);
-    cmd->add_option("--rules", *rules, "allowed node rules (gnb,kde_nb,svm_linear,svm_rbf)");
+    cmd->add_option("--rules", *rules, "node rules: default (svm_linear,svm_rbf) | thesis (gnb,kde_nb,svm_linear,svm_rbf) | a list");
     cmd->add_flag("--svm-greedy", *svm_all_only, "also try node SVMs on the greedy feature subset");
-    cmd->callback([args, out, structure, seed, th_err, rules, svm_all_only] {
+    auto scenario = std::make_shared<std::string>("auto");
+    auto context_mode = std::make_shared<std::string>("soft");
+    cmd->add_option("--scenario", *scenario,
+                    "context models: auto (Table 2.2 or the DSADS scenario) | thesis | dsads | none | FILE.json");
+    cmd->add_option("--context-mode", *context_mode, "default use of context posteriors: soft | hard");
+    cmd->callback([args, out, structure, seed, th_err, rules, svm_all_only, scenario, context_mode] {
       const std::vector<motion::Session> sessions = args->Load();
       ma::TrainConfig config;
       config.feature_set = args->Spec();
@@ -284,20 +250,17 @@ void RegisterActivityCommands(CLI::App& app) {
       config.tree.seed = *seed;
       config.tree.th_err = *th_err;
       config.tree.svm_try_greedy_features = *svm_all_only;
-      if (!rules->empty()) {
-        config.tree.rules.clear();
-        for (const std::string& r : SplitList(*rules)) {
-          std::optional<ma::RuleType> t = ma::ParseRuleType(r);
-          if (!t) Fail(motion::InvalidArgument("unknown rule '" + r + "'"));
-          config.tree.rules.push_back(*t);
-        }
-      }
+      config.tree.rules = OrFail(ma::ParseRuleSet(*rules));
       if (!structure->empty()) {
         config.structures = OrFail(ParseStructuresJson(OrFail(ReadFile(*structure))));
       }
+      if (*scenario != "auto") {
+        config.scenario = OrFail(ScenarioArg(*scenario));
+      }
+      config.default_context_mode = OrFail(ma::ParseContextMode(*context_mode));
       ma::TrainReport report;
       const ma::ActivityModel model = OrFail(ma::TrainActivityModel(sessions, config, &report));
-      const json rj = ReportJson(report);
+      const json rj = services::activity::TrainReportJson(report, model);
       Status st = WriteFile(*out, ModelFileBytes(model, rj.dump()));
       if (!st.ok()) Fail(st);
       std::cerr << "trained on " << sessions.size() << " sessions; structure " << report.chosen
@@ -314,10 +277,23 @@ void RegisterActivityCommands(CLI::App& app) {
     cmd->add_option("session", *session, "session directory")->required();
     cmd->add_option("--model", *model_path, "model file")->required();
     cmd->add_flag("--json", *as_json, "one JSON object on stdout");
-    cmd->callback([session, model_path, as_json] {
-      const ma::ActivityModel model = OrFail(ParseModelFile(OrFail(ReadFile(*model_path))));
+    auto personal_path = std::make_shared<std::string>();
+    auto contexts_path = std::make_shared<std::string>();
+    auto context_mode = std::make_shared<std::string>();
+    cmd->add_option("--personalization", *personal_path, "per-patient overlay model file");
+    cmd->add_option("--contexts", *contexts_path,
+                    "JSON array of {start_s, end_s, posterior: {context: p}} (context posteriors)");
+    cmd->add_option("--context-mode", *context_mode, "hard | soft | none (default: the model's)");
+    cmd->callback([session, model_path, as_json, personal_path, contexts_path, context_mode] {
+      ma::ActivityModel model = OrFail(ParseModelFile(OrFail(ReadFile(*model_path))));
+      if (!personal_path->empty()) {
+        model = OrFail(ma::ApplyPersonalization(model, OrFail(ParseModelFile(OrFail(ReadFile(*personal_path))))));
+      }
+      ma::ClassifyOptions options;
+      if (!contexts_path->empty()) options.contexts = OrFail(ContextsJson(OrFail(ReadFile(*contexts_path))));
+      if (!context_mode->empty()) options.mode = OrFail(ma::ParseContextMode(*context_mode));
       const motion::Session s = OrFail(storage::format::ReadSessionDir(*session));
-      const std::vector<ma::WindowResult> windows = OrFail(ma::ClassifySession(model, s));
+      const std::vector<ma::WindowResult> windows = OrFail(ma::ClassifySession(model, s, options));
       json j;
       j["session_id"] = s.meta.session_id;
       j["patient_id"] = s.meta.patient_id;
@@ -325,10 +301,14 @@ void RegisterActivityCommands(CLI::App& app) {
       std::vector<int> counts(model.class_names.size(), 0);
       for (const ma::WindowResult& w : windows) {
         ++counts[static_cast<std::size_t>(w.activity)];
+        json post = json::object();
+        for (std::size_t c = 0; c < w.posterior.size(); ++c) post[model.class_names[c]] = w.posterior[c];
         j["windows"].push_back({{"start_s", w.start_s},
                                 {"end_s", w.end_s},
                                 {"activity", model.class_names[static_cast<std::size_t>(w.activity)]},
-                                {"confidence", w.confidence}});
+                                {"confidence", w.confidence},
+                                {"context", w.context},
+                                {"posterior", post}});
       }
       json summary = json::object();
       for (std::size_t c = 0; c < counts.size(); ++c) {
@@ -359,14 +339,19 @@ void RegisterActivityCommands(CLI::App& app) {
     auto no_recenter = std::make_shared<bool>(false);
     auto prior_rows = std::make_shared<double>(5.0);
     auto svm_fit = std::make_shared<int>(25);
+    auto eval_scenario = std::make_shared<std::string>("auto");
+    auto context_acc = std::make_shared<std::string>();
     args->Add(cmd, false);
+    cmd->add_option("--scenario", *eval_scenario, "scenario of the context models: auto | thesis | dsads | FILE.json");
+    cmd->add_option("--context-accuracies", *context_acc,
+                    "LOSO: also evaluate context models with simulated context decisions of these accuracies, e.g. 1,0.9,0.7");
     cmd->add_option("--protocol", *protocol, "loso");
     cmd->add_option("--personalize", *personalize, "seconds per activity for personalization");
     cmd->add_flag("--baselines", *baselines, "also flat GNB, flat SVM and random forest");
     cmd->add_flag("--json", *as_json, "one JSON object on stdout");
     cmd->add_option("--model", *model_path, "test this model on the sessions instead");
     cmd->add_option("--structure", *structure, "JSON file with candidate structures");
-    cmd->add_option("--rules", *rules, "allowed node rules (gnb,kde_nb,svm_linear,svm_rbf)");
+    cmd->add_option("--rules", *rules, "node rules: default (svm_linear,svm_rbf) | thesis (gnb,kde_nb,svm_linear,svm_rbf) | a list");
     cmd->add_option("--th-err", *th_err, "largest node error a structure may have");
     cmd->add_option("--max-features", *max_features, "bound of the greedy feature selection");
     cmd->add_option("--tie-tolerance", *tie, "node candidates this close count as tied");
@@ -431,14 +416,17 @@ void RegisterActivityCommands(CLI::App& app) {
         options.personalize.prior_rows = *prior_rows;
         options.tree.cv_per_cell = *cv_cell;
         options.test_subjects = SplitList(*test_subjects);
-        if (!rules->empty()) {
-          options.tree.rules.clear();
-          for (const std::string& r : SplitList(*rules)) {
-            std::optional<ma::RuleType> t = ma::ParseRuleType(r);
-            if (!t) Fail(motion::InvalidArgument("unknown rule '" + r + "'"));
-            options.tree.rules.push_back(*t);
+        options.context_accuracies = SplitDoubles(*context_acc);
+        if (!options.context_accuracies.empty()) {
+          if (*eval_scenario == "auto") {
+            std::optional<ma::Scenario> def = ma::DefaultScenarioFor(data.class_names);
+            if (!def) Fail(motion::InvalidArgument("no built-in scenario covers the classes; give --scenario"));
+            options.scenario = *def;
+          } else {
+            options.scenario = OrFail(ScenarioArg(*eval_scenario));
           }
         }
+        options.tree.rules = OrFail(ma::ParseRuleSet(*rules));
         if (!structure->empty()) {
           options.structures = OrFail(ParseStructuresJson(OrFail(ReadFile(*structure))));
         }
@@ -471,6 +459,19 @@ void RegisterActivityCommands(CLI::App& app) {
             b[ma::MethodName(r.methods[m])] = MetricsJson(r.overall[m], data.class_names);
           }
           j["baselines"] = b;
+        }
+        if (r.has_context) {
+          json c;
+          c["scenario"] = options.scenario.name;
+          c["no_context"] = MetricsJson(r.no_context, data.class_names);
+          c["simulated"] = json::array();
+          for (const ma::ContextEvalResult& e : r.context) {
+            c["simulated"].push_back({{"context_accuracy", e.accuracy},
+                                      {"measured_context_accuracy", e.measured_context_accuracy},
+                                      {"hard", MetricsJson(e.hard, data.class_names)},
+                                      {"soft", MetricsJson(e.soft, data.class_names)}});
+          }
+          j["context"] = c;
         }
         if (r.has_personalization) {
           j["personalization"] = {

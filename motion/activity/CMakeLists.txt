@@ -3,6 +3,8 @@ target_sources(ambulo_motion PRIVATE
   dataset.cc
   dsads.cc
   evaluation.cc
+  scenario.cc
+  stream.cc
   features.cc
   hybrid_tree.cc
   model.cc

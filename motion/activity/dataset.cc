@@ -13,7 +13,7 @@ StatusOr<std::vector<SensorInput>> SensorInputsFor(const Session& session,
   for (const std::string& id : sensor_ids) {
     const ImuStream* imu = session.FindImu(id);
     if (imu == nullptr) {
-      return NotFound("session '" + session.meta.session_id + "' has no sensor '" + id +
+      return FailedPrecondition("session '" + session.meta.session_id + "' has no sensor '" + id +
                       "', which the model needs");
     }
     out.push_back({id, imu->rate_hz, imu->layout.has_mag});
@@ -29,7 +29,7 @@ StatusOr<SessionWindows> ExtractSessionWindows(const Session& session,
   for (const SensorInput& s : sensors) {
     const ImuStream* imu = session.FindImu(s.id);
     if (imu == nullptr) {
-      return NotFound("session '" + session.meta.session_id + "' has no sensor '" + s.id +
+      return FailedPrecondition("session '" + session.meta.session_id + "' has no sensor '" + s.id +
                       "', which the model needs");
     }
     if (imu->num_frames() == 0) return FailedPrecondition("sensor '" + s.id + "' has no frames");
@@ -60,7 +60,9 @@ StatusOr<SessionWindows> ExtractSessionWindows(const Session& session,
         break;
       }
       const double span = imu.t[first + static_cast<std::size_t>(frames) - 1] - imu.t[first];
-      if (span > w.length_s + 0.5 * period) {
+      // The first frame must be at the window start (not after a gap) and the frames must not
+      // span a gap.
+      if (imu.t[first] > ws + 0.5 * period || span > w.length_s + 0.5 * period) {
         complete = false;
         break;
       }

@@ -33,14 +33,15 @@ struct SessionWindows {
 };
 
 // The extractor inputs for `sensor_ids` of `session` (its IMU streams with those ids). NotFound
-// names the first sensor the session lacks.
+// (FailedPrecondition) names the first sensor the session lacks.
 StatusOr<std::vector<SensorInput>> SensorInputsFor(const Session& session,
                                                    std::span<const std::string> sensor_ids);
 
 // Slides the extractor's window over the session. Windows start at the latest first timestamp
 // of the used sensors and advance by hop_s; a window is kept when every sensor has its
-// window_frames consecutive frames starting at the window start and they span at most the window
-// length plus 1.5 sample periods (windows over a gap are skipped). NaN in a window →
+// window_frames consecutive frames starting at the window start (the first within half a period
+// of it) and they span at most the window length plus half a sample period (windows over a gap
+// are skipped). NaN in a window →
 // InvalidArgument naming the time of the window.
 StatusOr<SessionWindows> ExtractSessionWindows(const Session& session, FeatureExtractor& extractor);
 

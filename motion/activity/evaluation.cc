@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "motion/activity/dsads.h"
+#include "motion/activity/model.h"
 
 namespace ambulo::motion::activity {
 namespace {
@@ -118,6 +119,25 @@ StatusOr<LosoResult> RunLoso(const Dataset& data, const LosoOptions& options) {
   const std::size_t nm = result.methods.size();
   std::vector<std::vector<int>> all_truth(nm), all_pred(nm);
   std::vector<int> pop_truth, pop_pred, pers_pred;
+  const bool with_context = !options.scenario.contexts.empty() && !options.context_accuracies.empty();
+  const std::size_t na = options.context_accuracies.size();
+  std::vector<int> ctx_truth, ctx_none;
+  std::vector<std::vector<int>> ctx_hard(na), ctx_soft(na);
+  std::vector<long> ctx_right(na, 0), ctx_total(na, 0);
+  // Contexts of the scenario that hold a class of the data, and each class's true context.
+  std::vector<std::string> context_names;
+  for (const ScenarioContext& c : options.scenario.contexts) context_names.push_back(c.name);
+  std::vector<int> true_context(static_cast<std::size_t>(data.num_classes()), -1);
+  for (int c = 0; c < data.num_classes(); ++c) {
+    const std::string primary = options.scenario.PrimaryContext(data.class_names[static_cast<std::size_t>(c)]);
+    for (std::size_t k = 0; k < context_names.size(); ++k) {
+      if (context_names[k] == primary) true_context[static_cast<std::size_t>(c)] = static_cast<int>(k);
+    }
+    if (with_context && true_context[static_cast<std::size_t>(c)] < 0) {
+      return InvalidArgument("class '" + data.class_names[static_cast<std::size_t>(c)] +
+                             "' is in no context of scenario '" + options.scenario.name + "'");
+    }
+  }
   auto log = [&](const std::string& s) {
     if (options.progress) options.progress(s);
   };
@@ -153,6 +173,47 @@ StatusOr<LosoResult> RunLoso(const Dataset& data, const LosoOptions& options) {
     log("loso " + subject + ": hybrid_tree (" + report.chosen + ") accuracy " +
         std::to_string(sr.methods.back().accuracy) + " macro_f1 " +
         std::to_string(sr.methods.back().macro_f1));
+    if (with_context) {
+      ActivityModel cm;
+      cm.class_names = data.class_names;
+      cm.feature_names = data.feature_names;
+      cm.tree = tree;
+      cm.scenario = options.scenario;
+      AMBULO_ASSIGN_OR_RETURN(cm.context_trees,
+                              TrainContextTrees(data, train, options.scenario, options.structures,
+                                                options.tree));
+      AMBULO_RETURN_IF_ERROR(CheckActivityModel(cm));
+      ModelClassifier classifier(cm);
+      WindowResult wr;
+      ctx_truth.insert(ctx_truth.end(), truth.begin(), truth.end());
+      ctx_none.insert(ctx_none.end(), pred.begin(), pred.end());
+      for (std::size_t a = 0; a < na; ++a) {
+        SimulatedContext sim(static_cast<int>(context_names.size()), options.context_accuracies[a],
+                             options.context_seed + 1000 * static_cast<std::uint64_t>(g) + a);
+        std::vector<double> post(context_names.size());
+        ContextEstimate estimate;
+        for (int r : test) {
+          const int tc = true_context[static_cast<std::size_t>(data.y[static_cast<std::size_t>(r)])];
+          sim.Draw(tc, post);
+          estimate.posterior.clear();
+          for (std::size_t k = 0; k < post.size(); ++k) estimate.posterior.emplace_back(context_names[k], post[k]);
+          const WindowContext wc = ResolveContext(cm, estimate);
+          const int decided = static_cast<int>(std::max_element(post.begin(), post.end()) - post.begin());
+          ctx_right[a] += decided == tc ? 1 : 0;
+          ++ctx_total[a];
+          classifier.Classify(data.x.row(r), &wc, ContextMode::kHard, wr);
+          ctx_hard[a].push_back(wr.activity);
+          classifier.Classify(data.x.row(r), &wc, ContextMode::kSoft, wr);
+          ctx_soft[a].push_back(wr.activity);
+        }
+        const std::size_t n = test.size();
+        const std::vector<int> h(ctx_hard[a].end() - static_cast<std::ptrdiff_t>(n), ctx_hard[a].end());
+        const std::vector<int> so(ctx_soft[a].end() - static_cast<std::ptrdiff_t>(n), ctx_soft[a].end());
+        log("loso " + subject + ": context accuracy " + std::to_string(options.context_accuracies[a]) +
+            " hard macro_f1 " + std::to_string(ComputeMetrics(truth, h, data.num_classes()).macro_f1) +
+            " soft macro_f1 " + std::to_string(ComputeMetrics(truth, so, data.num_classes()).macro_f1));
+      }
+    }
     if (options.personalize_s > 0) {
       std::vector<int> adapt, ptest;
       SplitForPersonalization(data, g, options.personalize_s, options.window_length_s, adapt, ptest);
@@ -208,6 +269,19 @@ StatusOr<LosoResult> RunLoso(const Dataset& data, const LosoOptions& options) {
     result.has_personalization = true;
     result.population_on_personal_test = ComputeMetrics(pop_truth, pop_pred, data.num_classes());
     result.personalized = ComputeMetrics(pop_truth, pers_pred, data.num_classes());
+  }
+  if (with_context) {
+    result.has_context = true;
+    result.no_context = ComputeMetrics(ctx_truth, ctx_none, data.num_classes());
+    for (std::size_t a = 0; a < na; ++a) {
+      ContextEvalResult c;
+      c.accuracy = options.context_accuracies[a];
+      c.measured_context_accuracy =
+          ctx_total[a] > 0 ? static_cast<double>(ctx_right[a]) / static_cast<double>(ctx_total[a]) : 0.0;
+      c.hard = ComputeMetrics(ctx_truth, ctx_hard[a], data.num_classes());
+      c.soft = ComputeMetrics(ctx_truth, ctx_soft[a], data.num_classes());
+      result.context.push_back(std::move(c));
+    }
   }
   return result;
 }

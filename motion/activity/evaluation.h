@@ -2,6 +2,7 @@
 // model is trained on the other subjects' windows only and tested on that subject's windows.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <span>
 #include <string>
@@ -9,6 +10,7 @@
 
 #include "motion/activity/dataset.h"
 #include "motion/activity/hybrid_tree.h"
+#include "motion/activity/scenario.h"
 #include "motion/core/status.h"
 
 namespace ambulo::motion::activity {
@@ -48,7 +50,22 @@ struct LosoOptions {
   double window_length_s = 2.0;
   PersonalizeOptions personalize;
   std::vector<std::string> test_subjects;  // empty → every subject is a test fold
+  // Context-guided models: with a scenario that has contexts, each fold also trains one tree
+  // per context (on the training subjects) and tests the universal tree against the context
+  // models given simulated context decisions (SimulatedContext) of each accuracy in
+  // `context_accuracies`, in hard and soft mode. The true context of a window is the
+  // scenario's PrimaryContext of its activity.
+  Scenario scenario;
+  std::vector<double> context_accuracies;
+  std::uint64_t context_seed = 7;
   std::function<void(const std::string&)> progress;  // optional log sink (e.g. stderr)
+};
+
+struct ContextEvalResult {
+  double accuracy = 0;  // simulated context accuracy (the target)
+  double measured_context_accuracy = 0;  // argmax decisions that were right
+  EvalMetrics hard;
+  EvalMetrics soft;
 };
 
 struct SubjectResult {
@@ -66,6 +83,11 @@ struct LosoResult {
   EvalMetrics population_on_personal_test;
   EvalMetrics personalized;
   std::vector<double> subject_gain_macro_f1;  // per subject, personalized − population
+  // With context models: the universal tree (no context) on the same windows, then one entry
+  // per context accuracy.
+  bool has_context = false;
+  EvalMetrics no_context;
+  std::vector<ContextEvalResult> context;
 };
 
 StatusOr<LosoResult> RunLoso(const Dataset& data, const LosoOptions& options);

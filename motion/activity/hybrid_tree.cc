@@ -425,6 +425,34 @@ std::optional<RuleType> ParseRuleType(std::string_view name) {
   return std::nullopt;
 }
 
+std::vector<RuleType> DefaultRules() { return {RuleType::kSvmLinear, RuleType::kSvmRbf}; }
+
+std::vector<RuleType> ThesisRules() {
+  return {RuleType::kGaussianNb, RuleType::kKernelNb, RuleType::kSvmLinear, RuleType::kSvmRbf};
+}
+
+StatusOr<std::vector<RuleType>> ParseRuleSet(std::string_view text) {
+  if (text.empty() || text == "default") return DefaultRules();
+  if (text == "thesis") return ThesisRules();
+  std::vector<RuleType> out;
+  std::size_t pos = 0;
+  while (pos <= text.size()) {
+    const std::size_t comma = std::min(text.find(',', pos), text.size());
+    const std::string_view item = text.substr(pos, comma - pos);
+    if (!item.empty()) {
+      const std::optional<RuleType> t = ParseRuleType(item);
+      if (!t) {
+        return InvalidArgument("unknown rule '" + std::string(item) +
+                               "' (gnb, kde_nb, svm_linear, svm_rbf, or the sets default, thesis)");
+      }
+      if (std::find(out.begin(), out.end(), *t) == out.end()) out.push_back(*t);
+    }
+    pos = comma + 1;
+  }
+  if (out.empty()) return InvalidArgument("empty rule set");
+  return out;
+}
+
 const std::vector<int>& NodeRule::features() const {
   switch (type) {
     case RuleType::kGaussianNb: return gnb.features;

@@ -83,9 +83,16 @@ struct HybridTree {
   bool operator==(const HybridTree&) const = default;
 };
 
+// Rule sets. The default (SVM rules only, linear or RBF chosen per node) had the higher LOSO
+// macro-F1 on DSADS p1–p6 (0.883 against 0.807, docs/evaluation-activity.md); the thesis's
+// NB + SVM choice stays available as the named mode "thesis".
+std::vector<RuleType> DefaultRules();  // svm_linear, svm_rbf
+std::vector<RuleType> ThesisRules();   // gnb, kde_nb, svm_linear, svm_rbf
+// "default" | "thesis" | a comma-separated list of RuleTypeName values.
+StatusOr<std::vector<RuleType>> ParseRuleSet(std::string_view text);
+
 struct TreeTrainOptions {
-  std::vector<RuleType> rules = {RuleType::kGaussianNb, RuleType::kKernelNb,
-                                 RuleType::kSvmLinear, RuleType::kSvmRbf};
+  std::vector<RuleType> rules = DefaultRules();
   // Flat baselines: use this rule on all features at every node, no selection.
   std::optional<RuleType> force_rule;
   int max_features = 30;       // bound of the greedy forward selection

@@ -242,10 +242,10 @@ TEST(ActivityModel, BadInputGivesAClearStatus) {
   std::string bytes = SerializeActivityModel(*m);
   // Another schema version.
   std::string other = bytes;
-  other[8] = 2;
+  other[8] = 3;
   StatusOr<ActivityModel> v = ParseActivityModel(other);
   EXPECT_EQ(v.status().code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(v.status().message().find("version 2"), std::string::npos);
+  EXPECT_NE(v.status().message().find("version 3"), std::string::npos);
   // Truncated and not-a-model bytes.
   EXPECT_EQ(ParseActivityModel(bytes.substr(0, bytes.size() / 2)).status().code(), StatusCode::kDataLoss);
   EXPECT_EQ(ParseActivityModel("hello").status().code(), StatusCode::kDataLoss);
@@ -253,7 +253,7 @@ TEST(ActivityModel, BadInputGivesAClearStatus) {
   Session s = SyntheticSession("z", "walk", 2.0, 2.0, 1.0, 5, 10);
   s.imus[0].sensor_id = "left_knee";
   StatusOr<std::vector<WindowResult>> r = ClassifySession(*m, s);
-  EXPECT_EQ(r.status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(r.status().message().find("chest"), std::string::npos);
   // NaN inside a window.
   Session nan = SyntheticSession("z", "walk", 2.0, 2.0, 1.0, 5, 10);

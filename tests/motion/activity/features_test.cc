@@ -127,7 +127,7 @@ TEST(ExtractSessionWindows, SlidesWithHopAndLabelsCoveredWindows) {
 
   Session no_sensor = s;
   no_sensor.imus[0].sensor_id = "left_knee";
-  EXPECT_EQ(ExtractSessionWindows(no_sensor, *fx).status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(ExtractSessionWindows(no_sensor, *fx).status().code(), StatusCode::kFailedPrecondition);
 }
 
 }  // namespace
