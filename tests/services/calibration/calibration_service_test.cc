@@ -12,6 +12,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -29,6 +30,7 @@
 #include "services/common/server.h"
 #include "storage/format/proto_convert.h"
 #include "storage/format/session_dir.h"
+#include "tests/cli/subprocess.h"
 
 namespace ambulo::services::calibration {
 namespace {
@@ -453,6 +455,44 @@ TEST_F(CalibrationServiceTest, BadVirtualImuAndRectifyInputGetAClearStatus) {
                     (tmp_ / "out").string()}),
             0);
   EXPECT_FALSE(fs::exists(tmp_ / "out"));
+}
+
+// The real binary: `ambulo-calibration --port 0 --port-file F` serves the same answers.
+TEST_F(CalibrationServiceTest, TheBinaryServesTheSameAnswers) {
+  const fs::path port_file = tmp_ / "ports.json";
+  cli::testing::Child child({std::string(AMBULO_BIN_DIR) + "/ambulo-calibration", "--port", "0", "--metrics-port",
+                             "0", "--port-file", port_file.string()},
+                            tmp_, "ambulo-calibration");
+  for (int i = 0; i < 200 && !fs::exists(port_file); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_TRUE(fs::exists(port_file)) << child.Stderr();
+  const int port = nlohmann::json::parse(Slurp(port_file))["grpc"].get<int>();
+  auto stub = ambulo::v1::CalibrationService::NewStub(
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
+  ambulo::v1::VirtualImuResponse remote;
+  {
+    grpc::ClientContext ctx;
+    const grpc::Status st = stub->VirtualImu(&ctx, ElbowRequest(), &remote);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+  }
+  EXPECT_EQ(remote.session().SerializeAsString(), VirtualSession().SerializeAsString());
+  ambulo::v1::CalibrateRequest req;
+  *req.mutable_session() = remote.session();
+  req.set_sensor_id("rhumerus");
+  req.set_joint("ElbowRight");
+  ambulo::v1::CalibrateResponse a, b;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->Calibrate(&ctx, req, &a).ok());
+  }
+  ASSERT_TRUE(Calibrate(req, &b).ok());
+  EXPECT_EQ(a.SerializeAsString(), b.SerializeAsString());
+  {
+    for (double v : {2.0, 0.0, 0.0, 0.0}) req.add_mount(v);
+    grpc::ClientContext ctx;
+    EXPECT_EQ(stub->Calibrate(&ctx, req, &a).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  child.Kill(SIGTERM);
+  EXPECT_EQ(child.Wait().exit_code, 0);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -26,6 +27,7 @@
 #include "services/context/context_service.h"
 #include "storage/format/context_model.h"
 #include "storage/format/local_time.h"
+#include "tests/cli/subprocess.h"
 #include "tests/services/context/world.h"
 
 namespace ambulo::services::context {
@@ -382,6 +384,47 @@ TEST_F(ContextServiceTest, BadTrainInputGetsAClearStatus) {
   }
   st = Train(req, &resp);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+}
+
+// The real binary: `ambulo-context --port 0 --port-file F` serves the same answers.
+TEST_F(ContextServiceTest, TheBinaryServesTheSameAnswers) {
+  const fs::path port_file = tmp_ / "ports.json";
+  cli::testing::Child child({std::string(AMBULO_BIN_DIR) + "/ambulo-context", "--port", "0", "--metrics-port", "0",
+                             "--port-file", port_file.string()},
+                            tmp_, "ambulo-context");
+  for (int i = 0; i < 200 && !fs::exists(port_file); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_TRUE(fs::exists(port_file)) << child.Stderr();
+  const int port = nlohmann::json::parse(Slurp(port_file))["grpc"].get<int>();
+  auto stub = ambulo::v1::ContextService::NewStub(
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
+
+  const std::vector<motion::Session> sessions = MakeWorldSessions({.users = 1, .days = 2, .seed = 4});
+  ambulo::v1::TrainContextResponse remote, local;
+  {
+    grpc::ClientContext ctx;
+    const grpc::Status st = stub->Train(&ctx, TrainRequest(sessions, "", 2), &remote);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+  }
+  ASSERT_TRUE(Train(TrainRequest(sessions, "", 2), &local).ok());
+  EXPECT_EQ(remote.model().payload(), local.model().payload());
+
+  ambulo::v1::ClassifyContextRequest req;
+  *req.mutable_model() = remote.model();
+  *req.mutable_observations() = Observations(sessions[1]);
+  ambulo::v1::ClassifyContextResponse a, b;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->Classify(&ctx, req, &a).ok());
+  }
+  ASSERT_TRUE(Classify(req, &b).ok());
+  EXPECT_EQ(a.SerializeAsString(), b.SerializeAsString());
+  {
+    req.mutable_observations()->mutable_wifi()->set_bssid(0, "");
+    grpc::ClientContext ctx;
+    EXPECT_EQ(stub->Classify(&ctx, req, &a).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  child.Kill(SIGTERM);
+  EXPECT_EQ(child.Wait().exit_code, 0);
 }
 
 }  // namespace
