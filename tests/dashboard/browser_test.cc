@@ -194,8 +194,8 @@ class DashboardBrowserTest : public ::testing::Test {
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     fs::create_directories(kOutDir);
-    for (const char* f : {"study.png", "patient.png", "session.png", "forbidden.png", "failure.png",
-                          "result.json"}) {
+    for (const char* f : {"study.png", "patient.png", "session.png", "trajectory.png",
+                          "forbidden.png", "failure.png", "result.json"}) {
       fs::remove(kOutDir / f);
     }
   }
@@ -314,13 +314,14 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
 
   // 4. Patients' home devices upload simulated sessions.
   const fs::path sessions_root = dir_ / "sessions";
-  MustAmbulo({"simulate", sessions_root.string(), "--patients",
+  const std::string sim_out = MustAmbulo({"simulate", sessions_root.string(), "--patients",
                                       std::to_string(kPatients), "--days", std::to_string(kDays),
                                       "--seed", "11", "--sensors", "2", "--session-minutes", "1.5",
                                       "--sessions-per-day", "2", "--start-date", first_day,
                                       "--timezone", kZone});
   ASSERT_FALSE(HasFailure());
   std::vector<std::string> session_ids;
+  std::map<std::string, std::string> device_tokens;  // patient -> device token
   for (int p = 1; p <= kPatients; ++p) {
     char id[8];
     std::snprintf(id, sizeof id, "P%04d", p);
@@ -329,6 +330,7 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
                                         Stack().string(), "--json"});
     const json d = json::parse(dev, nullptr, false);
     ASSERT_TRUE(d.is_object() && d.contains("token")) << dev;
+    device_tokens[id] = d["token"].get<std::string>();
     MustAmbulo({"study", "enroll", kStudy, "--patient", id, "--data-dir", Stack().string()});
     for (const auto& e : fs::directory_iterator(sessions_root / id)) {
       MustAmbulo({"upload", e.path().string(), "--gateway", gateway,
@@ -337,7 +339,22 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
     }
   }
   ASSERT_FALSE(HasFailure());
-  ASSERT_EQ(session_ids.size(), static_cast<std::size_t>(kPatients * kDays * 2));
+  ASSERT_EQ(session_ids.size(), static_cast<std::size_t>(kPatients * kDays * 2)) << sim_out;
+
+  // A chapter-5 rehab session (wrist IMU + hand tracker) of the first patient: the worker
+  // reconstructs its trajectory.
+  std::string hand_session;
+  {
+    const fs::path hand = dir_ / "hand";
+    MustAmbulo({"simulate-hand", hand.string(), "--repetitions", "2", "--seed", "3"});
+    ASSERT_FALSE(HasFailure());
+    const json meta = json::parse(Slurp(hand / "session.json"), nullptr, false);
+    ASSERT_TRUE(meta.is_object() && meta.value("patient_id", "") == kPatient) << Slurp(hand / "session.json");
+    hand_session = meta.value("session_id", "");
+    MustAmbulo({"upload", hand.string(), "--gateway", gateway, "--token", device_tokens[kPatient], "--json"});
+    ASSERT_FALSE(HasFailure());
+    session_ids.push_back(hand_session);
+  }
 
   // 5. Wait until the worker has processed every session.
   {
@@ -393,6 +410,21 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
                                "summaries")) {
     week_total[s.value("day", "")] = TotalMinutes(s);
   }
+  std::size_t hand_points = 0;
+  {
+    HttpReply r = api.Call("GetSession", {{"sessionId", hand_session}});
+    ASSERT_EQ(r.status, 200) << r.raw;
+    // The page plots every trajectory with a path, in order; the first one's point count.
+    for (const json& t : r.body.value("trajectories", json::array())) {
+      const std::size_t values = t.value("xyzM", json::array()).size();
+      if (values >= 3) {
+        hand_points = values / 3;
+        break;
+      }
+    }
+    ASSERT_GT(hand_points, 1u) << "the worker stored no trajectory for the hand-tracker session "
+                               << hand_session << ": " << r.raw.substr(0, 600);
+  }
   bool any_trajectory = false;
   for (const std::string& id : session_ids) {
     HttpReply r = api.Call("GetSession", {{"sessionId", id}});
@@ -408,6 +440,7 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
   const json config = {{"baseUrl", base_url},           {"token", token},
                        {"badToken", "not-a-token-0000"}, {"study", kStudy},
                        {"forbiddenStudy", kOtherStudy},  {"patient", kPatient},
+                       {"trajectorySession", hand_session},
                        {"chromium", kChromium},          {"nodeModules", kNodeModules.string()},
                        {"outDir", kOutDir.string()}};
   const fs::path config_file = dir_ / "drive.json";
@@ -462,13 +495,24 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
     EXPECT_GT(page["trajectoryCanvas"].value("colored", 0), 50);
   }
 
+  // The zoom shows the same bars wider.
+  EXPECT_GT(page["timelineZoomedCanvas"].value("colored", 0), page["timelineCanvas"].value("colored", 0))
+      << page["timelineZoomedCanvas"].dump() << " vs " << page["timelineCanvas"].dump();
+
+  // The hand-tracker session's path is plotted.
+  EXPECT_GE(page.value("trajectorySessionCharts", 0), 1);
+  EXPECT_GT(page["trajectorySessionCanvas"].value("colored", 0), 50) << page.dump();
+  EXPECT_NE(page.value("trajectorySessionLabel", "").find(std::to_string(hand_points) + " points"),
+            std::string::npos)
+      << page.value("trajectorySessionLabel", "") << " vs " << hand_points << " points";
+
   // Error states: another study -> "no access"; a token refused later -> back to sign-in.
   EXPECT_EQ(page.value("forbiddenCode", ""), "PERMISSION_DENIED");
   EXPECT_NE(page.value("forbiddenHeading", "").find("No access to this study"), std::string::npos);
   EXPECT_EQ(page.value("expiredHash", ""), "#/signin");
   EXPECT_FALSE(page.value("expiredNotice", "").empty());
 
-  for (const char* shot : {"study.png", "patient.png", "session.png"}) {
+  for (const char* shot : {"study.png", "patient.png", "session.png", "trajectory.png"}) {
     EXPECT_TRUE(fs::exists(kOutDir / shot)) << shot;
     if (fs::exists(kOutDir / shot)) {
       EXPECT_GT(fs::file_size(kOutDir / shot), 10000u) << shot;

@@ -4,7 +4,8 @@
 // appears is a failure here (exit 1, with failure.png in the output directory).
 //
 //   node drive.mjs <config.json>
-// config: {baseUrl, token, badToken, study, forbiddenStudy, patient, chromium, nodeModules, outDir}
+// config: {baseUrl, token, badToken, study, forbiddenStudy, patient, trajectorySession,
+//          chromium, nodeModules, outDir}
 import { readFileSync, writeFileSync } from "node:fs";
 import { createRequire } from "node:module";
 import { join } from "node:path";
@@ -104,6 +105,12 @@ try {
     result.timelineLabel = await page.getAttribute("#timeline-chart", "aria-label");
   }
   if (result.weekDrawn) result.weekCanvas = await canvasStats(page, "#week-chart");
+  if (result.timelineDrawn) {
+    // Zoomed to the recorded hours, the same bars cover more pixels.
+    await page.click("#timeline-zoom");
+    await page.waitForSelector('#timeline-zoom[aria-pressed="true"]');
+    result.timelineZoomedCanvas = await canvasStats(page, "#timeline-chart");
+  }
   await page.screenshot({ path: join(config.outDir, "patient.png"), fullPage: true });
 
   step("open session");
@@ -120,6 +127,25 @@ try {
     result.trajectoryCharts = await page.$$eval("canvas.trajectory-chart", (cs) => cs.length);
     if (result.trajectoryCharts > 0) result.trajectoryCanvas = await canvasStats(page, "canvas.trajectory-chart");
     await page.screenshot({ path: join(config.outDir, "session.png"), fullPage: true });
+  }
+
+  if (config.trajectorySession) {
+    step("open the session with a trajectory");
+    await page.evaluate(
+      ([st, p, id]) => {
+        location.hash = `#/study/${encodeURIComponent(st)}/patient/${encodeURIComponent(p)}/session/${encodeURIComponent(id)}`;
+      },
+      [config.study, config.patient, config.trajectorySession],
+    );
+    await page.waitForSelector(`.session[data-session="${config.trajectorySession}"]`);
+    await settled(page);
+    result.trajectorySessionCharts = await page.$$eval("canvas.trajectory-chart", (cs) => cs.length);
+    result.trajectorySessionLabel =
+      result.trajectorySessionCharts > 0 ? await page.getAttribute("canvas.trajectory-chart", "aria-label") : "";
+    if (result.trajectorySessionCharts > 0) {
+      result.trajectorySessionCanvas = await canvasStats(page, "canvas.trajectory-chart");
+    }
+    await page.screenshot({ path: join(config.outDir, "trajectory.png"), fullPage: true });
   }
 
   step("study without access");

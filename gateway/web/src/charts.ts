@@ -32,9 +32,10 @@ Chart.defaults.font.family = "system-ui, -apple-system, 'Segoe UI', Roboto, sans
 Chart.defaults.color = "#1f2933";
 
 // Colour-blind-safe qualitative colours (Okabe-Ito first, then Tableau's extras).
+// Black and grey are left out: they read as text and grid lines.
 const kPalette = [
-  "#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#D55E00", "#F0E442", "#000000",
-  "#8C564B", "#7F7F7F", "#17BECF", "#BCBD22", "#9467BD", "#AEC7E8", "#FF9896", "#98DF8A",
+  "#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#D55E00", "#F0E442", "#8C564B",
+  "#17BECF", "#BCBD22", "#9467BD", "#AEC7E8", "#FF9896", "#98DF8A", "#C49C94", "#F7B6D2",
 ];
 
 // Label -> colour for one page, so that an activity has the same colour in every chart.
@@ -78,6 +79,23 @@ export interface TimelineBar {
   text: string; // tooltip: "walking_normal 10:05–10:20 (15 min)"
 }
 
+// "HH:MM" of a fractional hour of the day.
+function hourLabel(h: number): string {
+  const minutes = Math.round(h * 60);
+  return `${String(Math.floor(minutes / 60)).padStart(2, "0")}:${String(minutes % 60).padStart(2, "0")}`;
+}
+
+// Shows [lo, hi] hours of the timeline drawn by drawTimeline (ticks every 3 h for the whole day,
+// automatic when zoomed in).
+export function setTimelineWindow(chart: Chart, lo: number, hi: number, wholeDay: boolean): void {
+  const x = chart.options.scales?.["x"] as { min?: number; max?: number; ticks?: { stepSize?: number } } | undefined;
+  if (x === undefined) return;
+  x.min = lo;
+  x.max = hi;
+  if (x.ticks !== undefined) x.ticks.stepSize = wholeDay ? 3 : undefined;
+  chart.update();
+}
+
 // Activity bouts and context segments of one local day as two rows of floating bars over
 // [0, dayHours] (24, or 23/25 on a DST change).
 export function drawTimeline(
@@ -115,7 +133,7 @@ export function drawTimeline(
           type: "linear",
           min: 0,
           max: dayHours,
-          ticks: { stepSize: 3, callback: (v) => `${String(v).padStart(2, "0")}:00` },
+          ticks: { stepSize: 3, callback: (v) => hourLabel(Number(v)) },
           title: { display: true, text: "local time (patient's zone)" },
         },
         y: { type: "category", stacked: true },

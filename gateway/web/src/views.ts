@@ -1,7 +1,7 @@
 // The dashboard's views. Each builds its whole content off-screen from API calls and returns it;
 // app.ts mounts it (only if the user has not navigated away meanwhile) and then draws the charts.
 import { Api, ApiError, toUs } from "./api";
-import { Colors, drawTimeline, drawTrajectory, drawWeek, type TimelineBar } from "./charts";
+import { Colors, drawTimeline, drawTrajectory, drawWeek, setTimelineWindow, type TimelineBar } from "./charts";
 import { dataDetails, h, link, table } from "./dom";
 import { href } from "./routes";
 import {
@@ -380,6 +380,20 @@ export async function patientView(ctx: Context, study: string, patient: string, 
     role: "img",
     "aria-label": `Timeline of ${day}: ${timeline.bouts.length} activity bouts and ${timeline.contexts.length} context segments`,
   });
+  // Sessions are often minutes long: the timeline can zoom to the hours that have results.
+  const fit: [number, number] =
+    bars.length === 0
+      ? [0, dayHours]
+      : [
+          Math.max(0, Math.floor(Math.min(...bars.map((b) => b.startH)))),
+          Math.min(dayHours, Math.ceil(Math.max(...bars.map((b) => b.endH)))),
+        ];
+  if (fit[1] - fit[0] < 1) fit[1] = Math.min(dayHours, fit[0] + 1);
+  const zoomButton = h(
+    "button",
+    { type: "button", id: "timeline-zoom", class: "secondary", "aria-pressed": "false", "aria-controls": "timeline-chart" },
+    "Zoom to the recorded hours",
+  );
   const weekCanvas = h("canvas", {
     id: "week-chart",
     role: "img",
@@ -470,7 +484,12 @@ export async function patientView(ctx: Context, study: string, patient: string, 
       ),
       bars.length === 0
         ? h("p", { class: "empty", id: "timeline-empty" }, "No activity or context results for this day.")
-        : h("figure", { class: "chart timeline" }, h("div", { class: "canvas-box" }, timelineCanvas)),
+        : h(
+            "figure",
+            { class: "chart timeline" },
+            h("div", { class: "chart-tools" }, zoomButton),
+            h("div", { class: "canvas-box" }, timelineCanvas),
+          ),
       bars.length === 0
         ? null
         : dataDetails(
@@ -518,7 +537,16 @@ export async function patientView(ctx: Context, study: string, patient: string, 
     title: `Patient ${patient} · ${day}`,
     node,
     after: () => {
-      if (bars.length > 0) drawTimeline(timelineCanvas, bars, dayHours, colors);
+      if (bars.length > 0) {
+        const chart = drawTimeline(timelineCanvas, bars, dayHours, colors);
+        zoomButton.addEventListener("click", () => {
+          const zoom = zoomButton.getAttribute("aria-pressed") !== "true";
+          const [lo, hi] = zoom ? fit : [0, dayHours];
+          setTimelineWindow(chart, lo, hi, !zoom);
+          zoomButton.setAttribute("aria-pressed", String(zoom));
+          zoomButton.textContent = zoom ? "Show the whole day" : "Zoom to the recorded hours";
+        });
+      }
       if (weekTotal > 0) drawWeek(weekCanvas, weekDays, weekMinutes, colors);
     },
   };
