@@ -712,6 +712,20 @@ void AddEvalFusion(CLI::App& app) {
   cmd->add_option("--repetitions", *repetitions, "drawings per task")->capture_default_str();
   cmd->add_option("--max-blocked", *max_blocked, "largest blocking level in % (steps of 10)")
       ->capture_default_str();
+  // Simulator variations, to look at cases the defaults do not cover.
+  auto base = std::make_shared<motion::sim::HandSimParams>();
+  auto tracker_rate = std::make_shared<std::vector<double>>();
+  auto imu_noise_scale = std::make_shared<double>(1.0);
+  cmd->add_option("--imu-rate", base->imu_rate_hz, "IMU rate (Hz)")->capture_default_str();
+  cmd->add_option("--tracker-rate", *tracker_rate, "tracker frame rate range MIN,MAX (Hz)")
+      ->delimiter(',')->expected(2);
+  cmd->add_option("--tracker-jitter", base->tracker_jitter_m, "tracker jitter at confidence 1 (m)")
+      ->capture_default_str();
+  cmd->add_option("--glitch-rate", base->glitch_rate_hz, "low-confidence glitches per second")
+      ->capture_default_str();
+  cmd->add_option("--clock-offset", base->clock_offset_s, "fixed t_imu - t_tracker (s); default random");
+  cmd->add_option("--imu-noise-scale", *imu_noise_scale, "multiplies every IMU bias and noise")
+      ->capture_default_str();
   auto json_flag = std::make_shared<bool>(true);
   cmd->add_flag("--json", *json_flag, "(the report is always JSON)");
   cmd->add_option("--json-file", *json_file, "write the JSON report to this file");
@@ -728,7 +742,15 @@ void AddEvalFusion(CLI::App& app) {
         std::map<std::string, std::pair<double, double>> sums;
         double alpha_sum = 0.0;
         for (int seed = 1; seed <= *seeds; ++seed) {
-          motion::sim::HandSimParams p;
+          motion::sim::HandSimParams p = *base;
+          if (tracker_rate->size() == 2) {
+            p.tracker_min_rate_hz = (*tracker_rate)[0];
+            p.tracker_max_rate_hz = (*tracker_rate)[1];
+          }
+          p.acc_noise_mps2 *= *imu_noise_scale;
+          p.gyro_noise_rps *= *imu_noise_scale;
+          p.acc_bias_mps2 *= *imu_noise_scale;
+          p.gyro_bias_rps *= *imu_noise_scale;
           p.seed = static_cast<std::uint64_t>(seed);
           p.shape = task.shape;
           p.fast = task.fast;

@@ -194,9 +194,38 @@ void ThesisFusion(const FusionOptions& o, FusedTrajectory& f) {
   f.velocity_m_s = CentralDifference(f.t, f.position_m);
 }
 
+// Robust jitter of the raw tracker frames in [t0, t1] (tracker clock), scaled to confidence 1:
+// 1.4826 · median |(p_i − mean of the other usable frames within ±0.05 s) · c_i| per axis.
+double TrackerNoise(std::span<const HandSample> hand, double t0, double t1, double gate) {
+  std::vector<double> r;
+  std::size_t lo = 0;
+  for (std::size_t i = 0; i < hand.size(); ++i) {
+    const HandSample& h = hand[i];
+    if (h.t < t0 || h.t > t1 || !(h.confidence > gate)) continue;
+    while (lo < i && hand[lo].t < h.t - 0.05) ++lo;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int cnt = 0;
+    for (std::size_t j = lo; j < hand.size() && hand[j].t <= h.t + 0.05; ++j) {
+      if (j == i || !(hand[j].confidence > gate)) continue;
+      sum += Eigen::Vector3d(hand[j].position_m[0], hand[j].position_m[1], hand[j].position_m[2]);
+      ++cnt;
+    }
+    if (cnt < 2) continue;
+    const Eigen::Vector3d d =
+        (Eigen::Vector3d(h.position_m[0], h.position_m[1], h.position_m[2]) - sum / cnt) *
+        static_cast<double>(h.confidence);
+    for (int a = 0; a < 3; ++a) r.push_back(std::abs(d(a)));
+  }
+  if (r.size() < 30) return 0.0;
+  std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(r.size() / 2), r.end());
+  return 1.4826 * r[r.size() / 2];
+}
+
 void KalmanFusion(const ImuStream& imu, const FusionOptions& o, FusedTrajectory& f) {
   const std::size_t n = f.t.size();
-  const KalmanFusionParams& kp = o.kalman;
+  KalmanFusionParams kp = o.kalman;
+  kp.sigma_tracker_m = std::max(kp.sigma_tracker_m, f.tracker_sigma_m);
+  f.tracker_sigma_m = kp.sigma_tracker_m;
   const double gate = o.confidence_gate;
   const std::vector<Eigen::Vector3d> aw = RemoveGravity(imu, f.imu.orientation);
   std::vector<Eigen::Vector3d> acc(n);
@@ -219,6 +248,8 @@ void KalmanFusion(const ImuStream& imu, const FusionOptions& o, FusedTrajectory&
   const double qa2 = kp.acc_noise_m_s2_sqrt_hz * kp.acc_noise_m_s2_sqrt_hz;
   const double qb2 = kp.bias_walk_m_s2_sqrt_s * kp.bias_walk_m_s2_sqrt_s;
   const double rz = kp.zupt_sigma_m_s * kp.zupt_sigma_m_s;
+  std::vector<std::uint8_t> zupt = f.imu.stationary;
+  DropShortRuns(f.t, zupt, kp.zupt_min_run_s);
   double rejected_since = -1.0;  // time of the first of consecutive rejections
   auto update = [](Axis& s, int row, double z, double r) {
     const double sv = s.p(row, row) + r;
@@ -259,7 +290,7 @@ void KalmanFusion(const ImuStream& imu, const FusionOptions& o, FusedTrajectory&
         for (int a = 0; a < 3; ++a) update(ax[a], 0, f.tracker.position_m[k](a), r);
       }
     }
-    if (f.imu.stationary[k] && (kp.zupt_when_tracked || !(c > gate))) {
+    if (zupt[k] && (kp.zupt_when_tracked || !(c > gate))) {
       for (int a = 0; a < 3; ++a) update(ax[a], 1, 0.0, rz);
     }
   };
@@ -629,7 +660,13 @@ StatusOr<FusedTrajectory> FuseHand(const ImuStream& imu, std::span<const HandSam
   for (std::size_t i = 0; i < n; ++i) f.imu_in_tracker_m[i] = f.registration.Apply(f.imu.position_m[i]);
   switch (o.mode) {
     case FusionMode::kThesis: ThesisFusion(opt, f); break;
-    case FusionMode::kKalman: KalmanFusion(imu, opt, f); break;
+    case FusionMode::kKalman:
+      if (o.kalman.estimate_tracker_noise) {
+        f.tracker_sigma_m = TrackerNoise(hand, opt.training_start_s - f.sync.offset_s,
+                                         opt.training_end_s - f.sync.offset_s, o.confidence_gate);
+      }
+      KalmanFusion(imu, opt, f);
+      break;
   }
   Summarise(f);
   return f;

@@ -93,12 +93,18 @@ struct Registration {
 };
 
 struct KalmanFusionParams {
-  double sigma_tracker_m = 0.002;       // position noise of a frame with confidence 1
+  double sigma_tracker_m = 0.002;       // position noise of a frame with confidence 1 (floor)
+  // Also estimate that noise from the training segment (robust MAD of the confidence-scaled
+  // residuals against the neighbouring frames within ±0.05 s) and use the larger of the two.
+  bool estimate_tracker_noise = true;
   double acc_noise_m_s2_sqrt_hz = 0.05; // IMU acceleration noise incl. attitude errors
   double bias_walk_m_s2_sqrt_s = 0.02;  // random walk of the acceleration bias
   double init_bias_sigma_m_s2 = 0.2;
   double zupt_sigma_m_s = 0.01;
   bool zupt_when_tracked = false;       // ZUPT also on frames with a usable tracker position
+  // Only stationary runs at least this long are used: a slow stroke's constant-velocity middle
+  // can look like rest to the IMU for a fraction of a second, a real rest lasts longer.
+  double zupt_min_run_s = 1.0;
   double glitch_chi2 = 16.27;           // 3-dof χ² at 0.999: larger innovations are rejected
 };
 
@@ -143,6 +149,7 @@ struct FusedTrajectory {
   double alpha = 0.0;                        // kThesis
   double usable_fraction = 0.0;              // frames with confidence > gate
   std::size_t rejected_glitches = 0;         // kKalman
+  double tracker_sigma_m = 0.0;              // kKalman: the noise used (confidence 1)
   Eigen::Vector3d final_position_m = Eigen::Vector3d::Zero();
   double distance_m = 0.0;
 };

@@ -128,6 +128,19 @@ TEST(HandFusion, KalmanBeatsTrackerAloneAndImuAloneOnFastSquares) {
   EXPECT_GT(k->rejected_glitches, 0u);
 }
 
+TEST(HandFusion, EstimatesTheTrackerJitterFromTheTrainingSegment) {
+  HandSimParams p;
+  p.seed = 13;
+  p.tracker_jitter_m = 0.004;
+  p.blocked_fraction = 0.4;
+  const HandSimulation s = sim::SimulateHandSession(p).value();
+  auto f = FuseHand(s.session.imus[0], s.session.hand, OptionsFor(s, FusionMode::kKalman));
+  ASSERT_TRUE(f.ok()) << f.status().ToString();
+  EXPECT_GT(f->tracker_sigma_m, 0.003);
+  EXPECT_LT(f->tracker_sigma_m, 0.006);
+  EXPECT_LT(TaskErrors(s, f->t, f->position_m).trajectory_rmse_m, 0.01);
+}
+
 TEST(HandFusion, ThesisModeFindsAnAlphaAndUsesTheImuWhenBlocked) {
   const HandSimulation s = Simulate(DrawShape::kTriangle, false, 0.3);
   auto f = FuseHand(s.session.imus[0], s.session.hand, OptionsFor(s, FusionMode::kThesis));
