@@ -564,21 +564,20 @@ StatusOr<CohortPage> GetCohort(Connection& conn, std::string_view study_id,
       Result r,
       conn.Prepared(
           "query_cohort",
-          "WITH s AS (SELECT d.day, CASE WHEN jsonb_typeof(d.activity_seconds) = 'object' THEN "
-          "d.activity_seconds ELSE '{}'::jsonb END AS secs FROM study_patients sp JOIN "
-          "daily_summaries d ON d.patient_id = sp.patient_id WHERE sp.study_id = $1::text AND "
-          "d.day >= GREATEST($2::date, COALESCE(NULLIF($4::text, '')::date, '-infinity'::date)) "
-          "AND d.day <= $3::date), "
-          "a AS (SELECT DISTINCT s.day, k.key AS activity FROM s, jsonb_each(s.secs) k WHERE "
-          "jsonb_typeof(k.value) = 'number'), "
-          "v AS (SELECT a.day, a.activity, COALESCE(CASE WHEN jsonb_typeof(s.secs->a.activity) = "
-          "'number' THEN (s.secs->>a.activity)::float8 END, 0) / 60.0 AS minutes FROM a JOIN s "
-          "ON s.day = a.day) "
-          "SELECT v.day::text, v.activity, count(*), avg(v.minutes), percentile_cont(0.5) WITHIN "
-          "GROUP (ORDER BY v.minutes), percentile_cont(0.25) WITHIN GROUP (ORDER BY v.minutes), "
-          "percentile_cont(0.75) WITHIN GROUP (ORDER BY v.minutes) FROM v "
-          "WHERE (v.day, v.activity) > (COALESCE(NULLIF($4::text, '')::date, '-infinity'::date), "
-          "$5::text) GROUP BY v.day, v.activity ORDER BY v.day, v.activity LIMIT $6",
+          "WITH p AS (SELECT patient_id FROM study_patients WHERE study_id = $1::text), "
+          "n AS (SELECT d.day, count(*) AS patients FROM daily_summaries d JOIN p USING (patient_id) "
+          "WHERE d.day >= $2::date AND d.day <= $3::date AND d.day >= COALESCE(NULLIF($4::text, "
+          "'')::date, '-infinity'::date) GROUP BY d.day), "
+          "g AS (SELECT m.day, m.activity, sum(m.minutes) AS total, array_agg(m.minutes ORDER BY "
+          "m.minutes) AS sorted FROM daily_activity_minutes m JOIN p USING (patient_id) "
+          "WHERE m.day >= $2::date AND m.day <= $3::date AND (m.day, m.activity) > "
+          "(COALESCE(NULLIF($4::text, '')::date, '-infinity'::date), $5::text) "
+          "GROUP BY m.day, m.activity ORDER BY m.day, m.activity LIMIT $6) "
+          "SELECT g.day::text, g.activity, n.patients, g.total / n.patients, "
+          "ambulo_padded_percentile(g.sorted, n.patients, 0.5), "
+          "ambulo_padded_percentile(g.sorted, n.patients, 0.25), "
+          "ambulo_padded_percentile(g.sorted, n.patients, 0.75) "
+          "FROM g JOIN n USING (day) ORDER BY g.day, g.activity",
           Params().Text(study_id).Text(from_day).Text(to_day).Text(after.day).Text(after.activity).Int8(
               limit + 1)));
   CohortPage page;

@@ -264,6 +264,7 @@ std::string DayText(int d) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
   int patients = 1000, days = 30, samples = 500, cohort_samples = 20;
   bool explain = false;
   CLI::App app{"query benchmark: timeline and cohort through the gateway vs baselines"};
@@ -333,6 +334,22 @@ int main(int argc, char** argv) {
         for (int i = 0; i < plan.rows(); ++i) std::printf("  %s\n", plan.GetString(i, 0).c_str());
       }
     }
+    if (explain) {
+      auto plan = Must(conn->Query(
+          "EXPLAIN (ANALYZE, BUFFERS) WITH s AS (SELECT d.day, CASE WHEN jsonb_typeof(d.activity_seconds) = 'object' THEN "
+          "d.activity_seconds ELSE '{}'::jsonb END AS secs FROM study_patients sp JOIN "
+          "daily_summaries d ON d.patient_id = sp.patient_id WHERE sp.study_id = 'BENCH' AND "
+          "d.day >= '" + DayText(days - 7) + "'::date AND d.day <= '" + DayText(days - 1) + "'::date), "
+          "a AS (SELECT DISTINCT s.day, k.key AS activity FROM s, jsonb_each(s.secs) k WHERE "
+          "jsonb_typeof(k.value) = 'number'), "
+          "v AS (SELECT a.day, a.activity, COALESCE(CASE WHEN jsonb_typeof(s.secs->a.activity) = "
+          "'number' THEN (s.secs->>a.activity)::float8 END, 0) / 60.0 AS minutes FROM a JOIN s "
+          "ON s.day = a.day) "
+          "SELECT v.day::text, v.activity, count(*), avg(v.minutes), percentile_cont(0.5) WITHIN "
+          "GROUP (ORDER BY v.minutes) FROM v GROUP BY v.day, v.activity ORDER BY v.day, v.activity"));
+      std::printf("EXPLAIN cohort 7 days:\n");
+      for (int i = 0; i < plan.rows(); ++i) std::printf("  %s\n", plan.GetString(i, 0).c_str());
+    }
     // The cost of the audit entry alone: one INSERT committed (fsync on this cluster).
     const Stats audit_commit = Time(std::min(samples, 100), [&](int) {
       CHECK_OK(conn->Exec("INSERT INTO audit_log (actor, action) VALUES ('bench', 'bench')"));
@@ -348,9 +365,16 @@ int main(int argc, char** argv) {
     const Stats st_fast = Time(samples, [&](int i) { storage(false, i); });
     const double rows_per_day = static_cast<double>(rows_seen) / samples;
     const Stats st_naive = Time(samples, [&](int i) { storage(true, i); });
-    CHECK_OK(conn->Exec("SET enable_indexscan = off; SET enable_bitmapscan = off"));
-    const Stats st_noindex = Time(std::min(samples, 10), [&](int i) { storage(false, i); });
-    CHECK_OK(conn->Exec("RESET enable_indexscan; RESET enable_bitmapscan"));
+    // A fresh connection, so that its statements are planned with index scans disabled (a
+    // prepared statement keeps the plan it was first given).
+    const Stats st_noindex = [&] {
+      auto fresh = Must(db::Connection::Open(cluster.ConnInfo()));
+      CHECK_OK(fresh->Exec("SET enable_indexscan = off; SET enable_bitmapscan = off"));
+      std::swap(conn, fresh);
+      const Stats st = Time(std::min(samples, 10), [&](int i) { storage(false, i); });
+      std::swap(conn, fresh);
+      return st;
+    }();
 
     auto stub_sync = v1::QueryService::NewStub(grpc::CreateChannel(
         "127.0.0.1:" + std::to_string(gateway.grpc_port()), grpc::InsecureChannelCredentials()));
