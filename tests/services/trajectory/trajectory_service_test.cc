@@ -1,7 +1,13 @@
 // TrajectoryService through a real in-process gRPC server: the same numbers as `ambulo
 // reconstruct` (IMU only and --fuse hand) on a simulated chapter-5 session, the streaming form,
 // and the statuses for bad input (issue 6 point 7).
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <chrono>
+#include <thread>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -194,6 +200,44 @@ TEST_F(TrajectoryServiceTest, StreamingEqualsUnary) {
   const grpc::Status st = stream->Finish();
   ASSERT_TRUE(st.ok()) << st.error_message();
   EXPECT_EQ(n, unary.points_size());
+}
+
+TEST_F(TrajectoryServiceTest, TheBinaryServesTheSameNumbers) {
+  // The real ambulo-trajectory process: same response as the in-process service, then SIGTERM.
+  const fs::path port_file = *dir_ / "ports.json";
+  std::string exe = std::string(AMBULO_BIN_DIR) + "/ambulo-trajectory";
+  std::vector<std::string> args = {exe, "--port", "0", "--metrics-port", "0", "--port-file",
+                                   port_file.string(), "--log-level", "warn"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  ASSERT_EQ(posix_spawn(&pid, exe.c_str(), nullptr, nullptr, argv.data(), environ), 0) << exe;
+  for (int i = 0; i < 200 && !fs::exists(port_file); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_TRUE(fs::exists(port_file)) << "ambulo-trajectory did not write its port file";
+  std::ifstream in(port_file);
+  const int port = json::parse(in)["grpc"].get<int>();
+  grpc::ChannelArguments cargs;
+  cargs.SetMaxReceiveMessageSize(64 << 20);
+  auto stub = ambulo::v1::TrajectoryService::NewStub(grpc::CreateCustomChannel(
+      "127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials(), cargs));
+  ambulo::v1::ReconstructRequest req = Request(true);
+  req.set_options_json(json{{"training_start_s", sim_->training_start_s},
+                            {"training_end_s", sim_->training_end_s}}.dump());
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+  ambulo::v1::ReconstructResponse remote;
+  const grpc::Status st = stub->Reconstruct(&ctx, req, &remote);
+  const auto local = RunReconstruct(req);
+  kill(pid, SIGTERM);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  ASSERT_TRUE(local.ok());
+  EXPECT_EQ(remote.SerializeAsString(), local->SerializeAsString());
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
 }
 
 grpc::Status Call(ambulo::v1::TrajectoryService::Stub& stub, const ambulo::v1::ReconstructRequest& req) {
