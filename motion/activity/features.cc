@@ -5,7 +5,39 @@
 #include <numbers>
 #include <utility>
 
+#include <opencv2/core.hpp>
+#include <opencv2/core/hal/hal.hpp>
+
 namespace ambulo::motion::activity {
+
+// OpenCV's planned 1-D complex DFT (mixed radix FFT), created once per window length;
+// apply() needs no extra buffer and allocates nothing.
+class FeatureExtractor::RealDft {
+ public:
+  explicit RealDft(int frames) : frames_(frames), plan_(cv::hal::DFT1D::create(frames, 1, CV_64F, 0)) {}
+  int frames() const { return frames_; }
+  // `in` and `out`: frames() complex values as interleaved (re, im) doubles.
+  void Apply(const double* in, double* out) {
+    plan_->apply(reinterpret_cast<const uchar*>(in), reinterpret_cast<uchar*>(out));
+  }
+
+ private:
+  int frames_;
+  cv::Ptr<cv::hal::DFT1D> plan_;
+};
+
+FeatureExtractor::DftPlan::DftPlan() = default;
+FeatureExtractor::DftPlan::DftPlan(int frames) : dft(std::make_unique<RealDft>(frames)) {}
+FeatureExtractor::DftPlan::DftPlan(const DftPlan& other)
+    : dft(other.dft ? std::make_unique<RealDft>(other.dft->frames()) : nullptr) {}
+FeatureExtractor::DftPlan& FeatureExtractor::DftPlan::operator=(const DftPlan& other) {
+  if (this != &other) dft = other.dft ? std::make_unique<RealDft>(other.dft->frames()) : nullptr;
+  return *this;
+}
+FeatureExtractor::DftPlan::DftPlan(DftPlan&&) noexcept = default;
+FeatureExtractor::DftPlan& FeatureExtractor::DftPlan::operator=(DftPlan&&) noexcept = default;
+FeatureExtractor::DftPlan::~DftPlan() = default;
+
 namespace {
 
 constexpr int kStatsPerSeries = 7;
@@ -171,15 +203,7 @@ StatusOr<FeatureExtractor> FeatureExtractor::Create(const FeatureSetSpec& spec,
     if (spec.groups & kSpectral) {
       const int bins = plan.frames / 2 + 1;
       plan.bin_hz = s.rate_hz / plan.frames;
-      plan.cos_table.resize(static_cast<std::size_t>(plan.frames) * bins);
-      plan.sin_table.resize(plan.cos_table.size());
-      for (int n = 0; n < plan.frames; ++n) {
-        for (int k = 0; k < bins; ++k) {
-          const double phase = 2.0 * std::numbers::pi * k * n / plan.frames;
-          plan.cos_table[static_cast<std::size_t>(n) * bins + k] = std::cos(phase);
-          plan.sin_table[static_cast<std::size_t>(n) * bins + k] = std::sin(phase);
-        }
-      }
+      plan.dft = DftPlan(plan.frames);
       plan.band_of_bin.assign(static_cast<std::size_t>(bins), -1);
       for (int k = 1; k < bins; ++k) {
         const double f = k * plan.bin_hz;
@@ -202,7 +226,7 @@ StatusOr<FeatureExtractor> FeatureExtractor::Create(const FeatureSetSpec& spec,
     fx.sensor_plans_.push_back(std::move(plan));
   }
   fx.sensors_ = std::move(sensors);
-  fx.scratch_.assign(static_cast<std::size_t>(max_frames) * 3, 0.0);
+  fx.scratch_.assign(static_cast<std::size_t>(max_frames) * 7, 0.0);
   return fx;
 }
 
@@ -292,13 +316,17 @@ void FeatureExtractor::ComputeSensor(const SensorPlan& plan, const WindowSlice& 
       float* bands = out + 1;
       std::fill(bands, bands + num_bands, 0.0f);
       double band_acc[16] = {};
+      // DFT of the centred magnitude (OpenCV's 1-D transform is complex: interleaved re, im).
+      double* centred = scratch_.data() + 3 * static_cast<std::size_t>(n);
+      double* spectrum = centred + 2 * static_cast<std::size_t>(n);
+      for (int f = 0; f < n; ++f) {
+        centred[2 * f] = mag[v][f] - mean;
+        centred[2 * f + 1] = 0.0;
+      }
+      plan.dft.dft->Apply(centred, spectrum);
       for (int k = 1; k < bins; ++k) {
-        double re = 0, im = 0;
-        for (int f = 0; f < n; ++f) {
-          const double d = mag[v][f] - mean;
-          re += d * plan.cos_table[static_cast<std::size_t>(f) * bins + k];
-          im -= d * plan.sin_table[static_cast<std::size_t>(f) * bins + k];
-        }
+        const double re = spectrum[2 * k];
+        const double im = spectrum[2 * k + 1];
         const double power = re * re + im * im;
         total += power;
         if (power > best_power) {

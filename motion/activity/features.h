@@ -16,6 +16,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <string_view>
@@ -92,12 +93,24 @@ class FeatureExtractor {
   Status Compute(std::span<const WindowSlice> slices, std::span<float> out);
 
  private:
+  // A planned real DFT of one window length (an FFT; defined in features.cc). Copying an
+  // extractor re-plans, so copies share no state.
+  class RealDft;
+  struct DftPlan {
+    std::unique_ptr<RealDft> dft;
+    DftPlan();
+    explicit DftPlan(int frames);
+    DftPlan(const DftPlan& other);
+    DftPlan& operator=(const DftPlan& other);
+    DftPlan(DftPlan&&) noexcept;
+    DftPlan& operator=(DftPlan&&) noexcept;
+    ~DftPlan();
+  };
   struct SensorPlan {
     int frames = 0;
     bool use_mag = false;
     int first_feature = 0;
-    std::vector<double> cos_table;  // frames × bins
-    std::vector<double> sin_table;
+    DftPlan dft;                    // set with the spectral group
     std::vector<int> band_of_bin;   // -1: outside every band
     double bin_hz = 0;
   };
@@ -109,7 +122,7 @@ class FeatureExtractor {
   WindowParams window_;
   std::vector<std::string> names_;
   std::vector<SensorPlan> sensor_plans_;
-  std::vector<double> scratch_;  // 3 vectors' magnitudes and a column, preallocated
+  std::vector<double> scratch_;  // 3 vectors' magnitudes, a centred complex series and its DFT, preallocated
 };
 
 }  // namespace ambulo::motion::activity
