@@ -13,6 +13,7 @@ x-ambulo-service: &ambulo-service
   restart: ${AMBULO_RESTART:-unless-stopped}
   stop_grace_period: 10s
   read_only: true
+  tmpfs: [/tmp]
   security_opt: ["no-new-privileges:true"]
   environment: &ambulo-env
     AMBULO_LOG_LEVEL: ${AMBULO_LOG_LEVEL:-info}

@@ -4,26 +4,13 @@
 # For each target: copies BIN_DIR/TARGET to OUT_DIR/bin/ without debug sections, and writes
 # OUT_DIR/TARGET.packages, the Debian packages that own the shared libraries the binary loads
 # (ldd -> dpkg -S), one per line. ambulo-health-probe is every server image's HEALTHCHECK, so
-# its libraries are added to each list. The runtime images install exactly these packages.
+# its libraries are added to each server's list. The runtime images install exactly these.
 set -euo pipefail
 bin_dir=$1 out_dir=$2
 shift 2
 mkdir -p "$out_dir/bin"
 
-owner_of() {  # the package owning a library path; usrmerge means dpkg may know either spelling
-  local path=$1 real candidate
-  real=$(readlink -f "$path")
-  for candidate in "$path" "$real" "/usr$path" "/usr$real" "${path#/usr}" "${real#/usr}"; do
-    if dpkg-query -S "$candidate" >/dev/null 2>&1; then
-      dpkg-query -S "$candidate" | head -n1 | cut -d: -f1
-      return 0
-    fi
-  done
-  echo "stage-binaries: no package owns $path" >&2
-  return 1
-}
-
-libraries_of() {
+libraries_of() {  # absolute paths of the shared libraries (and loader) a binary loads
   local missing
   missing=$(ldd "$1" | grep 'not found' || true)
   if [ -n "$missing" ]; then
@@ -33,14 +20,44 @@ libraries_of() {
   ldd "$1" | awk '$2 == "=>" && $3 ~ /^\// { print $3 } $1 ~ /^\// { print $1 }'
 }
 
+# One dpkg query for every library of every target. usrmerge: dpkg may know a library as
+# /lib/... or /usr/lib/..., so each is looked up under both spellings and its real path.
+declare -A libs_of owner
+all=()
+for target in "$@" ambulo-health-probe; do
+  libs_of[$target]=$(libraries_of "$bin_dir/$target" | sort -u)
+  for lib in ${libs_of[$target]}; do all+=("$lib"); done
+done
+mapfile -t unique < <(printf '%s\n' "${all[@]}" | sort -u)
+candidates=()
+for lib in "${unique[@]}"; do
+  real=$(readlink -f "$lib")
+  for c in "$lib" "$real" "/usr${lib#/usr}" "/usr${real#/usr}" "${lib#/usr}" "${real#/usr}"; do
+    candidates+=("$c")
+  done
+done
+# "package:arch: /path" lines; unknown paths only produce messages on stderr.
+while IFS= read -r line; do
+  pkg=${line%%: *}
+  path=${line#*: }
+  owner[$path]=${pkg%%:*}
+done < <(dpkg-query -S "${candidates[@]}" 2>/dev/null || true)
+
+owner_of() {
+  local lib=$1 real c
+  real=$(readlink -f "$lib")
+  for c in "$lib" "$real" "/usr${lib#/usr}" "/usr${real#/usr}" "${lib#/usr}" "${real#/usr}"; do
+    if [ -n "${owner[$c]:-}" ]; then echo "${owner[$c]}"; return 0; fi
+  done
+  echo "stage-binaries: no package owns $lib" >&2
+  return 1
+}
+
 for target in "$@"; do
   objcopy --strip-debug "$bin_dir/$target" "$out_dir/bin/$target"
-  {
-    for lib in $(libraries_of "$bin_dir/$target"); do owner_of "$lib"; done
-    if [ "$target" != ambulo ] && [ -x "$bin_dir/ambulo-health-probe" ]; then
-      for lib in $(libraries_of "$bin_dir/ambulo-health-probe"); do owner_of "$lib"; done
-    fi
-  } | sort -u > "$out_dir/$target.packages"
+  libs=${libs_of[$target]}
+  if [ "$target" != ambulo ]; then libs="$libs ${libs_of[ambulo-health-probe]}"; fi
+  for lib in $libs; do owner_of "$lib"; done | sort -u > "$out_dir/$target.packages"
   echo "stage-binaries: $target: $(wc -l < "$out_dir/$target.packages") packages," \
        "$(du -h "$out_dir/bin/$target" | cut -f1)" >&2
 done
