@@ -147,9 +147,10 @@ TEST_F(ContextServiceTest, TrainGivesTheCliModelBytes) {
 }
 
 TEST_F(ContextServiceTest, ClassifyMatchesTheLibraryAndTheCli) {
-  const std::vector<motion::Session> train = MakeWorldSessions({.users = 2, .days = 2, .seed = 11});
-  const std::vector<motion::Session> test = MakeWorldSessions({.users = 2, .days = 1, .seed = 99});
-  const ambulo::v1::Model model = TrainOk(train, R"({"rule": "posterior"})", 5);
+  // Audio only and noisy, so that the committee makes mistakes and equal accuracy means something.
+  const std::vector<motion::Session> train = MakeWorldSessions({.users = 2, .days = 2, .seed = 11, .noise = 8});
+  const std::vector<motion::Session> test = MakeWorldSessions({.users = 2, .days = 1, .seed = 99, .noise = 8});
+  const ambulo::v1::Model model = TrainOk(train, R"({"rule": "posterior", "members": "audio", "boost_rounds": 20})", 5);
   auto lib_model = storage::format::ContextModelFromProto(model);
   ASSERT_TRUE(lib_model.ok());
 
@@ -185,19 +186,18 @@ TEST_F(ContextServiceTest, ClassifyMatchesTheLibraryAndTheCli) {
       EXPECT_DOUBLE_EQ(seg.confidence(), (*expected)[i].confidence);
       ASSERT_EQ(seg.posterior_size(), 3);
       for (int c = 0; c < 3; ++c) EXPECT_DOUBLE_EQ(seg.posterior(c).score(), (*expected)[i].posterior[c]);
-      ASSERT_EQ(seg.votes_size(), 3);
-      EXPECT_EQ(seg.votes(0).member(), "time");
-      EXPECT_EQ(seg.votes(1).member(), "wifi");
-      EXPECT_EQ(seg.votes(2).member(), "audio");
-      for (int m = 0; m < 3; ++m) EXPECT_DOUBLE_EQ(seg.votes(m).weight(), (*expected)[i].weights[m]);
+      ASSERT_EQ(seg.votes_size(), 1);
+      EXPECT_EQ(seg.votes(0).member(), "audio");
+      EXPECT_DOUBLE_EQ(seg.votes(0).weight(), (*expected)[i].weights[2]);
+      EXPECT_DOUBLE_EQ(seg.votes(0).confidence(), (*expected)[i].members[2].Confidence());
       right += seg.context() == data.labels[i] ? 1 : 0;
       ++total;
     }
-    // Between the visits there is no Wi-Fi and no audio: only the time member votes.
+    // Between the visits there is no audio: the only member abstains, the answer is unknown.
     const ambulo::v1::ContextSegment& night = resp.segments(3 * 60);  // 03:00
-    EXPECT_TRUE(night.votes(1).context().empty());
-    EXPECT_TRUE(night.votes(2).context().empty());
-    EXPECT_FALSE(night.votes(0).context().empty());
+    EXPECT_TRUE(night.votes(0).context().empty());
+    EXPECT_DOUBLE_EQ(night.votes(0).weight(), 0.0);
+    EXPECT_EQ(night.context(), "unknown");
     double sum = 0;
     for (const auto& p : night.posterior()) sum += p.score();
     EXPECT_NEAR(sum, 1.0, 1e-9);
@@ -206,7 +206,8 @@ TEST_F(ContextServiceTest, ClassifyMatchesTheLibraryAndTheCli) {
     EXPECT_DOUBLE_EQ(resp.schedule(0).start_s(), 0.0);
     EXPECT_DOUBLE_EQ(resp.schedule(resp.schedule_size() - 1).end_s(), 86400.0);
   }
-  EXPECT_GT(static_cast<double>(right) / total, 0.9);
+  EXPECT_GT(static_cast<double>(right) / total, 0.6);
+  EXPECT_LT(right, total);  // not trivially perfect
 
   // `ambulo eval context --model` on the same sessions: the same accuracy.
   const fs::path root = WriteRoot(test, "test");

@@ -4,6 +4,7 @@
 // AP), four audio features every 10 s. Labels are one interval per visit. Deterministic per seed.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <random>
@@ -23,6 +24,7 @@ struct WorldOptions {
   bool with_audio = true;
   bool with_wifi = true;
   std::uint64_t seed = 11;
+  double noise = 1.0;  // scales the Wi-Fi and audio noise (1: 4 dB, half a loudness step)
 };
 
 inline std::vector<motion::Session> MakeWorldSessions(const WorldOptions& o) {
@@ -58,7 +60,7 @@ inline std::vector<motion::Session> MakeWorldSessions(const WorldOptions& o) {
         s.labels.push_back({a, b, "unknown", p.name});
         for (double t = a; t < b; t += 20) {
           for (const auto& [bssid, rssi] : p.aps) {
-            s.wifi.push_back({t, bssid, static_cast<float>(rssi + 4.0 * unit(rng))});
+            s.wifi.push_back({t, bssid, static_cast<float>(std::clamp(rssi + 4.0 * o.noise * unit(rng), -100.0, -20.0))});
           }
           if (unit(rng) > 1.5) {  // access-point churn: a phone hotspot passing by
             s.wifi.push_back({t, "ee:ee:ee:ee:ee:0" + std::to_string(rng() % 10), -80.0f});
@@ -66,10 +68,10 @@ inline std::vector<motion::Session> MakeWorldSessions(const WorldOptions& o) {
         }
         for (double t = a; t < b; t += 10) {
           audio.t.push_back(t);
-          audio.values.push_back(static_cast<float>(100 * p.loudness + 25 * unit(rng)));
-          audio.values.push_back(static_cast<float>(p.loudness + 0.5 * unit(rng)));
-          audio.values.push_back(static_cast<float>(p.loudness + 0.5 * unit(rng)));
-          audio.values.push_back(static_cast<float>(10 * p.loudness + 2.5 * unit(rng)));
+          audio.values.push_back(static_cast<float>(100 * p.loudness + 25 * o.noise * unit(rng)));
+          audio.values.push_back(static_cast<float>(p.loudness + 0.5 * o.noise * unit(rng)));
+          audio.values.push_back(static_cast<float>(p.loudness + 0.5 * o.noise * unit(rng)));
+          audio.values.push_back(static_cast<float>(10 * p.loudness + 2.5 * o.noise * unit(rng)));
         }
       }
       if (!o.with_wifi) s.wifi.clear();
