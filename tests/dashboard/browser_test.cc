@@ -207,7 +207,7 @@ class DashboardBrowserTest : public ::testing::Test {
     }
     if (!HasFailure()) {
       fs::remove_all(dir_);
-    } else {
+    } else if (!dir_.empty()) {
       std::cerr << "kept " << dir_ << " (stack logs in stack/logs/)\n";
     }
   }
@@ -227,6 +227,13 @@ class DashboardBrowserTest : public ::testing::Test {
   }
 
   fs::path Stack() const { return dir_ / "stack"; }
+
+  // Prints how long the test has run at the end of each phase (stderr).
+  void Phase(const char* name) const {
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    std::fprintf(stderr, "[dashboard test] %6.1f s  %s\n", s, name);
+  }
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 
   fs::path dir_;
   bool up_ = false;
@@ -254,6 +261,7 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
   ASSERT_TRUE(has_worker) << "`ambulo up` started no ambulo-worker: nothing would process uploads. " << up;
   const std::string gateway = "127.0.0.1:" + std::to_string(grpc_port);
   const std::string base_url = "http://127.0.0.1:" + std::to_string(http_port) + "/";
+  Phase("stack up");
 
   // The page itself is served by the gateway.
   {
@@ -291,6 +299,8 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
     ASSERT_FALSE(HasFailure()) << "adding the models failed";
   }
 
+  Phase("models trained and active");
+
   // 3. A study the clinician sees, one they do not, and the clinician.
   MustAmbulo({"study", "add", kStudy, "--data-dir", Stack().string()});
   MustAmbulo({"study", "add", kOtherStudy, "--data-dir", Stack().string()});
@@ -311,6 +321,8 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
     ASSERT_EQ(me.status, 200) << me.raw;
     EXPECT_EQ(me.body.value("user", ""), "dr-lee") << me.raw;
   }
+
+  Phase("study and clinician");
 
   // 4. Patients' home devices upload simulated sessions.
   const fs::path sessions_root = dir_ / "sessions";
@@ -356,6 +368,8 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
     session_ids.push_back(hand_session);
   }
 
+  Phase("sessions uploaded");
+
   // 5. Wait until the worker has processed every session.
   {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(240);
@@ -375,6 +389,8 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
     }
     ASSERT_TRUE(pending.empty()) << pending.size() << " sessions not processed in time; last: " << last;
   }
+
+  Phase("sessions processed");
 
   // 6. What the page must show, from the API with this test's own day math.
   const json recent = api.All("GetDailySummaries",
@@ -436,6 +452,8 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
     }
   }
 
+  Phase("expected data read from the API");
+
   // 7. The browser.
   const json config = {{"baseUrl", base_url},           {"token", token},
                        {"badToken", "not-a-token-0000"}, {"study", kStudy},
@@ -452,6 +470,8 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
   ASSERT_EQ(drive.exit_code, 0) << "the page did not get through: " << page.value("failure", "")
                                 << "\nsee " << (kOutDir / "failure.png") << "\nstderr: " << drive.err;
   EXPECT_TRUE(page["pageErrors"].empty()) << page["pageErrors"].dump();
+
+  Phase("browser run");
 
   // Sign-in: a wrong token is refused on the form; the right one lands on the (only) study.
   EXPECT_NE(page.value("badTokenMessage", "").find("not accepted"), std::string::npos) << page.dump();
