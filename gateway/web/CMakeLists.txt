@@ -3,7 +3,7 @@
 #
 # The npm project is staged in the build tree (sources copied next to node_modules), so the
 # source tree never gets a node_modules folder. `npm ci` runs only when package-lock.json changes;
-# the bundle is rebuilt when a source changes. Needs Node.js >= 20 with npm, and the npm registry
+# the bundle is rebuilt when a source changes. Needs Node.js >= 18 (20 for the browser test) with npm, and the npm registry
 # the first time (afterwards npm's cache).
 find_program(AMBULO_NODE node)
 find_program(AMBULO_NPM npm)
@@ -13,8 +13,12 @@ if(NOT AMBULO_NODE OR NOT AMBULO_NPM)
 endif()
 execute_process(COMMAND ${AMBULO_NODE} --version OUTPUT_VARIABLE ambulo_node_version
                 OUTPUT_STRIP_TRAILING_WHITESPACE)
-if(ambulo_node_version VERSION_LESS "v20")
-  message(FATAL_ERROR "The dashboard needs Node.js >= 20; ${AMBULO_NODE} is ${ambulo_node_version}")
+string(REGEX REPLACE "^v" "" ambulo_node_version "${ambulo_node_version}")
+if(ambulo_node_version VERSION_LESS "18")
+  message(FATAL_ERROR "The dashboard needs Node.js >= 18; ${AMBULO_NODE} is ${ambulo_node_version}")
+elseif(ambulo_node_version VERSION_LESS "20")
+  message(WARNING "Node.js ${ambulo_node_version} builds the dashboard, but its browser test "
+                  "(playwright-core) needs Node.js >= 20")
 endif()
 
 set(dashboard_sources
