@@ -307,27 +307,31 @@ void FeatureExtractor::ComputeSensor(const SensorPlan& plan, const WindowSlice& 
     const int bins = n / 2 + 1;
     const int num_bands = static_cast<int>(spec_.band_edges_hz.size()) - 1;
     const int spectral_vectors = spec_.use_gyro ? 2 : 1;
-    for (int v = 0; v < spectral_vectors; ++v) {
+    // One complex FFT transforms both real series: z = a + i·g, then
+    // A_k = (Z_k + conj Z_{n−k}) / 2 and G_k = (Z_k − conj Z_{n−k}) / 2i.
+    double* centred = scratch_.data() + 3 * static_cast<std::size_t>(n);
+    double* spectrum = centred + 2 * static_cast<std::size_t>(n);
+    for (int v = 0; v < 2; ++v) {
       double mean = 0;
-      for (int f = 0; f < n; ++f) mean += mag[v][f];
-      mean /= n;
+      if (v < spectral_vectors) {
+        for (int f = 0; f < n; ++f) mean += mag[v][f];
+        mean /= n;
+      }
+      for (int f = 0; f < n; ++f) centred[2 * f + v] = v < spectral_vectors ? mag[v][f] - mean : 0.0;
+    }
+    plan.dft.dft->Apply(centred, spectrum);
+    for (int v = 0; v < spectral_vectors; ++v) {
       double total = 0, best_power = -1;
       int best_bin = 0;
       float* bands = out + 1;
       std::fill(bands, bands + num_bands, 0.0f);
       double band_acc[16] = {};
-      // DFT of the centred magnitude (OpenCV's 1-D transform is complex: interleaved re, im).
-      double* centred = scratch_.data() + 3 * static_cast<std::size_t>(n);
-      double* spectrum = centred + 2 * static_cast<std::size_t>(n);
-      for (int f = 0; f < n; ++f) {
-        centred[2 * f] = mag[v][f] - mean;
-        centred[2 * f + 1] = 0.0;
-      }
-      plan.dft.dft->Apply(centred, spectrum);
       for (int k = 1; k < bins; ++k) {
-        const double re = spectrum[2 * k];
-        const double im = spectrum[2 * k + 1];
-        const double power = re * re + im * im;
+        const double zr = spectrum[2 * k], zi = spectrum[2 * k + 1];
+        const double wr = spectrum[2 * (n - k)], wi = -spectrum[2 * (n - k) + 1];  // conj Z_{n−k}
+        const double re = v == 0 ? zr + wr : zi - wi;
+        const double im = v == 0 ? zi + wi : wr - zr;
+        const double power = 0.25 * (re * re + im * im);
         total += power;
         if (power > best_power) {
           best_power = power;

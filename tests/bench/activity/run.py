@@ -124,27 +124,31 @@ def main():
     svc = SVC(kernel="rbf", C=10.0, gamma="scale").fit(scaler.transform(x_train), y_train)
 
     rng = np.random.default_rng(5)
-    t_feat = t_clf = 0.0
+    t_feat = t_clf = cpu = 0.0
     windows = 0
     for h in range(args.hours):
         hour = hour_of_signal(h, rng)
+        c0 = time.process_time()
         t0 = time.perf_counter()
         f = features(hour)
         t1 = time.perf_counter()
         svc.predict(scaler.transform(f))
         t2 = time.perf_counter()
+        cpu += time.process_time() - c0
         t_feat += t1 - t0
         t_clf += t2 - t1
         windows += f.shape[0]
     py_total = t_feat + t_clf
     print(f"C++ activity_bench: {cpp['frames']} frames, {cpp['windows']} windows, {cpp['features']} features: "
-          f"extraction {cpp['extract_s']:.3f} s + classification {cpp['classify_s']:.3f} s = {cpp['total_s']:.3f} s")
-    print(f"NumPy/scikit-learn: {windows} windows, {f.shape[1]} features: extraction {t_feat:.3f} s + "
-          f"classification {t_clf:.3f} s = {py_total:.3f} s ({len(svc.support_)} SVs)")
-    print(f"ratio (NumPy/scikit-learn time / C++ time): {py_total / cpp['total_s']:.2f}")
+          f"wall extraction {cpp['extract_s']:.3f} s + classification {cpp['classify_s']:.3f} s = "
+          f"{cpp['total_s']:.3f} s; CPU {cpp['cpu_s']:.3f} s")
+    print(f"NumPy/scikit-learn: {windows} windows, {f.shape[1]} features: wall extraction {t_feat:.3f} s + "
+          f"classification {t_clf:.3f} s = {py_total:.3f} s; CPU {cpu:.3f} s ({len(svc.support_)} SVs)")
+    print(f"ratio NumPy/scikit-learn / C++: CPU time {cpu / cpp['cpu_s']:.2f}, wall time {py_total / cpp['total_s']:.2f}")
     print(json.dumps({"cpp": cpp, "python": {"windows": windows, "extract_s": t_feat, "classify_s": t_clf,
-                                             "total_s": py_total, "support_vectors": int(len(svc.support_))},
-                      "ratio": py_total / cpp["total_s"]}))
+                                             "total_s": py_total, "cpu_s": cpu,
+                                             "support_vectors": int(len(svc.support_))},
+                      "cpu_ratio": cpu / cpp["cpu_s"], "wall_ratio": py_total / cpp["total_s"]}))
     return 0
 
 

@@ -79,6 +79,57 @@ TEST(FeatureExtractor, DominantFrequencyAndBandsOfASinusoid) {
   EXPECT_FLOAT_EQ(out[static_cast<std::size_t>(Index(*fx, "s.gyro_mag.dom_freq"))], 0.0f);
 }
 
+// The FFT path against a direct DFT of |acc| and |gyro| (mean removed) of a random window, for
+// an even and an odd window length.
+TEST(FeatureExtractor, SpectralFeaturesMatchADirectDft) {
+  for (const double rate : {100.0, 24.5}) {
+    const FeatureSetSpec spec = *FeatureSetByName("standard");
+    StatusOr<FeatureExtractor> fx = FeatureExtractor::Create(spec, {{"s", rate, false}}, {2.0, 1.0});
+    ASSERT_TRUE(fx.ok());
+    const int n = fx->window_frames(0);
+    std::vector<float> frames(static_cast<std::size_t>(n) * 6);
+    std::uint32_t state = 12345;
+    for (float& v : frames) {
+      state = state * 1664525u + 1013904223u;
+      v = static_cast<float>((state >> 8) % 2000) / 100.0f - 10.0f;
+    }
+    std::vector<WindowSlice> slices = {{frames.data(), n, 6}};
+    std::vector<float> out(static_cast<std::size_t>(fx->num_features()));
+    ASSERT_TRUE(fx->Compute(slices, out).ok());
+    for (int v = 0; v < 2; ++v) {
+      std::vector<double> m(static_cast<std::size_t>(n));
+      double mean = 0;
+      for (int f = 0; f < n; ++f) {
+        const float* p = frames.data() + static_cast<std::size_t>(f) * 6 + 3 * v;
+        m[static_cast<std::size_t>(f)] = std::sqrt(double(p[0]) * p[0] + double(p[1]) * p[1] + double(p[2]) * p[2]);
+        mean += m[static_cast<std::size_t>(f)] / n;
+      }
+      const int bins = n / 2 + 1;
+      std::vector<double> power(static_cast<std::size_t>(bins), 0.0);
+      double total = 0;
+      int best = 1;
+      for (int k = 1; k < bins; ++k) {
+        double re = 0, im = 0;
+        for (int f = 0; f < n; ++f) {
+          re += (m[static_cast<std::size_t>(f)] - mean) * std::cos(2 * std::numbers::pi * k * f / n);
+          im -= (m[static_cast<std::size_t>(f)] - mean) * std::sin(2 * std::numbers::pi * k * f / n);
+        }
+        power[static_cast<std::size_t>(k)] = re * re + im * im;
+        total += power[static_cast<std::size_t>(k)];
+        if (power[static_cast<std::size_t>(k)] > power[static_cast<std::size_t>(best)]) best = k;
+      }
+      double band = 0;  // [1, 2.5) Hz
+      for (int k = 1; k < bins; ++k) {
+        const double hz = k * rate / n;
+        if (hz >= 1.0 && hz < 2.5) band += power[static_cast<std::size_t>(k)];
+      }
+      const std::string base = std::string("s.") + (v == 0 ? "acc" : "gyro") + "_mag.";
+      EXPECT_NEAR(out[static_cast<std::size_t>(Index(*fx, base + "dom_freq"))], best * rate / n, 1e-4);
+      EXPECT_NEAR(out[static_cast<std::size_t>(Index(*fx, base + "band_1_2p5hz"))], band / total, 1e-5);
+    }
+  }
+}
+
 TEST(FeatureExtractor, NanInAWindowIsAnError) {
   StatusOr<FeatureExtractor> fx =
       FeatureExtractor::Create(*FeatureSetByName("standard"), {{"chest", 10.0, false}}, {1.0, 0.5});
