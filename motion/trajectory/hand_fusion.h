@@ -29,9 +29,11 @@
 //      * kKalman ("kalman", the default): per tracker axis a [position, velocity, acceleration
 //        bias] Kalman filter driven by the IMU's gravity-free acceleration rotated into the
 //        tracker frame, with tracker positions as measurements whose standard deviation is
-//        sigma_tracker_m / confidence (frames at or below the gate are not used), innovations
-//        beyond a χ² gate rejected as glitches, and zero-velocity pseudo-measurements during the
-//        IMU's stance; a Rauch–Tung–Striebel pass smooths it (offline).
+//        σ₀ / confidence (σ₀: sigma_tracker_m or the jitter estimated on the training segment,
+//        whichever is larger; frames at or below the gate are not used), innovations beyond a
+//        χ² gate rejected as glitches, and zero-velocity pseudo-measurements during the IMU's
+//        stationary runs of at least zupt_min_run_s while the tracker is unusable; a
+//        Rauch–Tung–Striebel pass smooths it (offline).
 //
 // All positions of a FusedTrajectory are in the tracker frame on the IMU clock (session-format.md:
 // "in the tracker's frame when fusing"). Bad input gives a clear status: a tracker record that
