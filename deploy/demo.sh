@@ -32,7 +32,10 @@ active = {m["kind"] for m in json.load(sys.stdin)["models"] if m["active"]}
 sys.exit(0 if {"context", "activity"} <= active else 1)'; then
   echo "demo: training models on simulated labelled sessions" >&2
   "$AMBULO" simulate "$DEMO/training" --patients 4 --days 2 --seed 101 --session-minutes 3 >/dev/null
-  "$AMBULO" train context "$DEMO/training" -o "$DEMO/models/context.pb" >/dev/null
+  # `ambulo train context` reads one level of session directories: link them flat.
+  mkdir -p "$DEMO/training-flat"
+  for d in "$DEMO"/training/*/*/; do ln -sfn "$d" "$DEMO/training-flat/$(basename "$d")"; done
+  "$AMBULO" train context "$DEMO/training-flat" -o "$DEMO/models/context.pb" >/dev/null
   "$AMBULO" train activity "$DEMO/training" -o "$DEMO/models/activity.pb" >/dev/null
   "$AMBULO" models add context "$DEMO/models/context.pb" --activate --data-dir "$DATA_DIR" >/dev/null
   "$AMBULO" models add activity "$DEMO/models/activity.pb" --activate --data-dir "$DATA_DIR" >/dev/null

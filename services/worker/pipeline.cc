@@ -580,29 +580,6 @@ StatusOr<ProcessOutput> ProcessSession(const motion::Session& session,
   // Clinical rules: immobility over this session's activity timeline, falls from each IMU.
   {
     const auto t0 = Clock::now();
-    std::vector<clinical::TimelineBout> bouts;
-    for (const auto& b : res.activity_bouts) {
-      bouts.push_back({b.start_s, b.end_s, b.activity, b.context.empty() ? "unknown" : b.context});
-    }
-    for (const auto& e : clinical::DetectImmobility(bouts, opt.immobility)) {
-      db::AlertRow a;
-      a.kind = "immobility";
-      a.severity = "warning";
-      a.at_s = e.alert_at_s;
-      a.evidence_start_s = e.start_s;
-      a.evidence_end_s = e.end_s;
-      const std::string posture(clinical::PostureName(e.posture));
-      char msg[200];
-      std::snprintf(msg, sizeof msg, "no posture change for %.0f min (%s, %s)", e.still_s() / 60.0,
-                    posture.c_str(), e.context.c_str());
-      a.detail_json = json{{"message", msg},
-                           {"posture", posture},
-                           {"context", e.context},
-                           {"still_s", e.still_s()},
-                           {"threshold_s", opt.immobility.max_still_s}}
-                          .dump();
-      res.alerts.push_back(std::move(a));
-    }
     StepStatus step = Step("clinical", "ok");
     if (opt.detect_falls) {
       std::vector<std::pair<clinical::FallEvent, std::string>> falls;
@@ -646,6 +623,39 @@ StatusOr<ProcessOutput> ProcessSession(const motion::Session& session,
                     " session alert(s)";
     step.seconds = Since(t0);
     out.steps.push_back(step);
+  }
+  return out;
+}
+
+std::vector<db::AlertRow> ImmobilityAlerts(const std::vector<db::ActivityBoutRow>& prior,
+                                           const std::vector<db::ActivityBoutRow>& current,
+                                           const clinical::ImmobilityParams& params) {
+  std::vector<clinical::TimelineBout> bouts;
+  for (const auto* list : {&prior, &current}) {
+    for (const auto& b : *list) {
+      bouts.push_back({b.start_s, b.end_s, b.activity, b.context.empty() ? "unknown" : b.context});
+    }
+  }
+  std::vector<db::AlertRow> out;
+  for (const auto& e : clinical::DetectImmobility(bouts, params)) {
+    if (e.alert_at_s < 0.0) continue;  // crossed in an earlier session: that session's alert
+    db::AlertRow a;
+    a.kind = "immobility";
+    a.severity = "warning";
+    a.at_s = e.alert_at_s;
+    a.evidence_start_s = e.start_s;
+    a.evidence_end_s = e.end_s;
+    const std::string posture(clinical::PostureName(e.posture));
+    char msg[200];
+    std::snprintf(msg, sizeof msg, "no posture change for %.0f min (%s, %s)", e.still_s() / 60.0,
+                  posture.c_str(), e.context.c_str());
+    a.detail_json = json{{"message", msg},
+                         {"posture", posture},
+                         {"context", e.context},
+                         {"still_s", e.still_s()},
+                         {"threshold_s", params.max_still_s}}
+                        .dump();
+    out.push_back(std::move(a));
   }
   return out;
 }

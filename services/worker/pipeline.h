@@ -2,7 +2,8 @@
 // context (committee) -> activity (context-guided, with the patient's personalization overlay)
 // -> calibration where skeleton frames exist -> rectified IMU for the calibrated sensors ->
 // trajectories for the sensors the session asks for (or hand-tracker sessions) -> clinical rules
-// -> the rows of storage/db/results.h.
+// -> the rows of storage/db/results.h. (Immobility spans sessions, so the worker applies it
+// with the patient's earlier bouts: ImmobilityAlerts.)
 //
 // The four services do the science (they are called over gRPC and hold no state); this file
 // only translates and decides what to call. Failures are split in two: a transient one (a
@@ -97,6 +98,16 @@ motion::StatusOr<ProcessOutput> ProcessSession(const motion::Session& session,
                                                const std::string& raw_metadata_json,
                                                const SessionModels& models, ServiceStubs& stubs,
                                                const PipelineOptions& options);
+
+// Immobility alerts (motion/clinical/immobility.h) over the timeline `prior` (the patient's
+// bouts before this session, times relative to its start; may be empty) + `current` (this
+// session's bouts). An alert belongs to the session in which its threshold is crossed, so only
+// events with alert_at_s >= 0 are returned: a run that started in an earlier session and
+// crosses the threshold in this one alerts here, with evidence from its true start.
+std::vector<storage::db::AlertRow> ImmobilityAlerts(
+    const std::vector<storage::db::ActivityBoutRow>& prior,
+    const std::vector<storage::db::ActivityBoutRow>& current,
+    const motion::clinical::ImmobilityParams& params);
 
 // Steps as JSON: {"steps": [{"step", "status", "message", "model_id", "model_version",
 // "seconds"}...]} plus `extra` keys (e.g. timings) merged at the top level.

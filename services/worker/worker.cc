@@ -300,6 +300,15 @@ Status Worker::ProcessAndWrite(const db::Job& job, db::Connection& conn,
         static_cast<std::int64_t>(options_.pause_before_commit_s * 1000.0)));
   }
   if (lease_lost) return motion::FailedPrecondition("lease lost before writing results");
+  {
+    // Immobility over the patient's timeline: this session plus the bouts just before it.
+    const auto& im = options_.pipeline.immobility;
+    AMBULO_ASSIGN_OR_RETURN(std::vector<db::ActivityBoutRow> prior,
+                            db::BoutsBeforeSession(conn, job.session_id, im.max_still_s + im.max_gap_s));
+    for (auto& a : ImmobilityAlerts(prior, out->results.activity_bouts, im)) {
+      out->results.alerts.push_back(std::move(a));
+    }
+  }
 
   // Write: results, compliance alerts, job result and job done in one transaction.
   const auto t_write = Clock::now();

@@ -483,6 +483,32 @@ Status ReplaceComplianceAlerts(Connection& conn, std::string_view patient_id,
   return tx.Commit();
 }
 
+StatusOr<std::vector<ActivityBoutRow>> BoutsBeforeSession(Connection& conn,
+                                                          std::string_view session_id,
+                                                          double before_s) {
+  AMBULO_ASSIGN_OR_RETURN(
+      Result r,
+      conn.Prepared("results_bouts_before",
+                    "SELECT EXTRACT(EPOCH FROM b.start_time - s.start_time)::float8, "
+                    "EXTRACT(EPOCH FROM b.end_time - s.start_time)::float8, b.activity, "
+                    "COALESCE(b.context, '') FROM sessions s JOIN activity_bouts b "
+                    "ON b.patient_id = s.patient_id AND b.session_id <> s.session_id "
+                    "AND b.end_time > s.start_time - $2 * interval '1 second' "
+                    "AND b.start_time < s.start_time "
+                    "WHERE s.session_id = $1::uuid ORDER BY b.start_time",
+                    Params().Text(session_id).Float8(before_s), ResultFormat::kBinary));
+  std::vector<ActivityBoutRow> out;
+  for (int i = 0; i < r.rows(); ++i) {
+    ActivityBoutRow b;
+    b.start_s = r.GetDouble(i, 0);
+    b.end_s = r.GetDouble(i, 1);
+    b.activity = r.GetString(i, 2);
+    b.context = r.GetString(i, 3);
+    out.push_back(std::move(b));
+  }
+  return out;
+}
+
 StatusOr<std::map<std::string, std::int64_t>> CountSessionResults(Connection& conn,
                                                                   std::string_view session_id) {
   AMBULO_ASSIGN_OR_RETURN(

@@ -149,6 +149,13 @@ motion::Status ReplaceComplianceAlerts(Connection& conn, std::string_view patien
                                        const std::vector<std::string>& days,
                                        const std::vector<ComplianceAlertRow>& alerts);
 
+// The patient's activity bouts of other sessions that end within `before_s` seconds before the
+// session's start (or overlap it), times in seconds relative to this session's start, sorted by
+// start: the timeline that a rule spanning sessions (immobility) needs before this session.
+motion::StatusOr<std::vector<ActivityBoutRow>> BoutsBeforeSession(Connection& conn,
+                                                                  std::string_view session_id,
+                                                                  double before_s);
+
 // Row counts of a session's results, for tests and the benchmark: table -> rows.
 motion::StatusOr<std::map<std::string, std::int64_t>> CountSessionResults(
     Connection& conn, std::string_view session_id);

@@ -234,5 +234,25 @@ TEST_F(WorkerTest, CorruptStoredSessionFailsAtOnce) {
   EXPECT_NE(j.last_error.find("chunk 0"), std::string::npos) << j.last_error;
 }
 
+TEST(ImmobilityAlerts, RunsSpanSessionsAndAlertOnceWhereTheThresholdIsCrossed) {
+  motion::clinical::ImmobilityParams p;
+  p.max_still_s = 120;
+  p.contexts = {"patient_room"};
+  const std::vector<db::ActivityBoutRow> prior = {{-100, -10, "lying_down", "patient_room", 0.9, "{}"}};
+  const std::vector<db::ActivityBoutRow> current = {{0, 50, "sleeping", "patient_room", 0.9, "{}"}};
+  const auto a = ImmobilityAlerts(prior, current, p);
+  ASSERT_EQ(a.size(), 1u);
+  EXPECT_EQ(a[0].kind, "immobility");
+  EXPECT_DOUBLE_EQ(a[0].at_s, 20);
+  EXPECT_DOUBLE_EQ(a[0].evidence_start_s, -100);
+  EXPECT_DOUBLE_EQ(a[0].evidence_end_s, 50);
+  EXPECT_NE(a[0].detail_json.find("\"message\""), std::string::npos);
+  // Crossed already in the earlier session: that session's alert, not this one's.
+  const std::vector<db::ActivityBoutRow> long_prior = {{-500, -10, "lying_down", "patient_room", 1, "{}"}};
+  EXPECT_TRUE(ImmobilityAlerts(long_prior, current, p).empty());
+  // Without the earlier bouts this session alone is too short.
+  EXPECT_TRUE(ImmobilityAlerts({}, current, p).empty());
+}
+
 }  // namespace
 }  // namespace ambulo::services::worker
