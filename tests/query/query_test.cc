@@ -811,6 +811,35 @@ TEST(QueryApi, MissingWebRootServesA404PageAndTheApiStillWorks) {
   EXPECT_EQ(who->status, 200);
 }
 
+TEST(QueryApi, CohortFollowsRewrittenAndDeletedSummaries) {
+  REQUIRE_GATEWAY();
+  auto cohort = [] {
+    v1::GetCohortRequest cr;
+    cr.set_study_id("S1");
+    cr.set_from_day("2026-11-30");
+    cr.set_to_day("2026-11-30");
+    v1::GetCohortResponse r;
+    EXPECT_TRUE(Grpc(env->clin1, cr, &r, &S::GetCohort).ok());
+    std::map<std::string, v1::CohortDay> by;
+    for (const auto& d : r.days()) by[d.activity()] = d;
+    return by;
+  };
+  auto before = cohort();  // P01 and P02 on 2026-11-30
+  ASSERT_EQ(before.at("walking").patients(), 2u);
+  EXPECT_DOUBLE_EQ(before.at("walking").mean_minutes(), ((1200.0 + 30) / 60.0 + 10.0) / 2.0);
+  // The pipeline recomputes a day: an upsert replaces the activity minutes.
+  Exec("UPDATE daily_summaries SET activity_seconds = '{\"walking\": 120, \"cycling\": 600}' "
+       "WHERE patient_id = 'P02' AND day = '2026-11-30'");
+  auto after = cohort();
+  EXPECT_DOUBLE_EQ(after.at("walking").mean_minutes(), ((1200.0 + 30) / 60.0 + 2.0) / 2.0);
+  EXPECT_DOUBLE_EQ(after.at("cycling").median_minutes(), 5.0);  // {0, 10}
+  EXPECT_EQ(after.count("lying"), 0u);
+  Exec("DELETE FROM daily_summaries WHERE patient_id = 'P02' AND day = '2026-11-30'");
+  auto gone = cohort();
+  EXPECT_EQ(gone.at("walking").patients(), 1u);
+  EXPECT_EQ(gone.count("cycling"), 0u);
+}
+
 // Runs `ambulo <args>` in-process with the query commands; returns stdout (exit code in *rc).
 std::string RunCli(std::vector<std::string> args, int* rc) {
   CLI::App app{"ambulo"};

@@ -334,22 +334,6 @@ int main(int argc, char** argv) {
         for (int i = 0; i < plan.rows(); ++i) std::printf("  %s\n", plan.GetString(i, 0).c_str());
       }
     }
-    if (explain) {
-      auto plan = Must(conn->Query(
-          "EXPLAIN (ANALYZE, BUFFERS) WITH s AS (SELECT d.day, CASE WHEN jsonb_typeof(d.activity_seconds) = 'object' THEN "
-          "d.activity_seconds ELSE '{}'::jsonb END AS secs FROM study_patients sp JOIN "
-          "daily_summaries d ON d.patient_id = sp.patient_id WHERE sp.study_id = 'BENCH' AND "
-          "d.day >= '" + DayText(days - 7) + "'::date AND d.day <= '" + DayText(days - 1) + "'::date), "
-          "a AS (SELECT DISTINCT s.day, k.key AS activity FROM s, jsonb_each(s.secs) k WHERE "
-          "jsonb_typeof(k.value) = 'number'), "
-          "v AS (SELECT a.day, a.activity, COALESCE(CASE WHEN jsonb_typeof(s.secs->a.activity) = "
-          "'number' THEN (s.secs->>a.activity)::float8 END, 0) / 60.0 AS minutes FROM a JOIN s "
-          "ON s.day = a.day) "
-          "SELECT v.day::text, v.activity, count(*), avg(v.minutes), percentile_cont(0.5) WITHIN "
-          "GROUP (ORDER BY v.minutes) FROM v GROUP BY v.day, v.activity ORDER BY v.day, v.activity"));
-      std::printf("EXPLAIN cohort 7 days:\n");
-      for (int i = 0; i < plan.rows(); ++i) std::printf("  %s\n", plan.GetString(i, 0).c_str());
-    }
     // The cost of the audit entry alone: one INSERT committed (fsync on this cluster).
     const Stats audit_commit = Time(std::min(samples, 100), [&](int) {
       CHECK_OK(conn->Exec("INSERT INTO audit_log (actor, action) VALUES ('bench', 'bench')"));
@@ -363,6 +347,7 @@ int main(int argc, char** argv) {
       rows_seen += page->bouts.size();
     };
     const Stats st_fast = Time(samples, [&](int i) { storage(false, i); });
+    Print("storage GetTimeline (0004 bounded scan)", st_fast);
     const double rows_per_day = static_cast<double>(rows_seen) / samples;
     const Stats st_naive = Time(samples, [&](int i) { storage(true, i); });
     // A fresh connection, so that its statements are planned with index scans disabled (a
@@ -387,6 +372,7 @@ int main(int argc, char** argv) {
     for (auto* h : {&http_sync, &http_async}) {
       h->set_keep_alive(true);
       h->set_tcp_nodelay(true);
+      h->set_read_timeout(300, 0);
     }
     const httplib::Headers headers = {{"Authorization", "Bearer " + user.token}};
     auto timeline_req = [&](int i) {
@@ -430,6 +416,7 @@ int main(int argc, char** argv) {
       return std::pair<Stats, Stats>{g1, h1};
     };
     const auto [gw_grpc, gw_http] = timeline_pair(false);
+    Print("gateway gRPC GetTimeline (auth+audit)", gw_grpc);
     const auto [gw_grpc_async, gw_http_async] = timeline_pair(true);
     stub = stub_sync.get();
     httpp = &http_sync;
@@ -446,13 +433,15 @@ int main(int argc, char** argv) {
     for (int n_days : {1, 7, days}) {
       if (n_days > days) continue;
       const auto req = cohort_req(n_days);
+      const int reps = n_days > 7 ? std::min(cohort_samples, 3) : cohort_samples;
       std::size_t rows = 0;
-      const Stats sg = Time(cohort_samples, [&](int) {
+      const Stats sg = Time(reps, [&](int) {
         v1::GetCohortResponse resp;
         rpc(&v1::QueryService::Stub::GetCohort, req, &resp);
         rows = static_cast<std::size_t>(resp.days_size());
       });
-      const Stats sh = Time(cohort_samples, [&](int) { http_call("GetCohort", req); });
+      const Stats sh = Time(reps, [&](int) { http_call("GetCohort", req); });
+      Print(("gRPC GetCohort " + std::to_string(n_days) + " day(s)").c_str(), sg);
       cohort[n_days] = {sg, sh};
       if (rows == 0) rc = 1;
     }
