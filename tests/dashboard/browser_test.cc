@@ -16,6 +16,7 @@
 #include <cstdlib>
 #include <ctime>
 #include <filesystem>
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <set>
@@ -515,9 +516,24 @@ TEST_F(DashboardBrowserTest, SignInOpenPatientChartsShowUploadedData) {
     EXPECT_GT(page["trajectoryCanvas"].value("colored", 0), 50);
   }
 
-  // The zoom shows the same bars wider.
-  EXPECT_GT(page["timelineZoomedCanvas"].value("colored", 0), page["timelineCanvas"].value("colored", 0))
-      << page["timelineZoomedCanvas"].dump() << " vs " << page["timelineCanvas"].dump();
+  // Zoomed to the recorded hours, the same bars are wider (unless the results span the day).
+  {
+    std::int64_t lo = day_end, hi = day_start;
+    for (const json* list : {&bouts, &contexts}) {
+      for (const json& x : *list) {
+        lo = std::min(lo, std::max(day_start, Int64(x, "startUnixUs")));
+        hi = std::max(hi, std::min(day_end, Int64(x, "endUnixUs")));
+      }
+    }
+    const double span_h = std::ceil((hi - day_start) / 3.6e9) - std::floor((lo - day_start) / 3.6e9);
+    const int whole = page["timelineCanvas"].value("colored", 0);
+    const int zoomed = page["timelineZoomedCanvas"].value("colored", 0);
+    if (span_h <= (day_end - day_start) / 3.6e9 - 2) {
+      EXPECT_GT(zoomed, whole) << "results span " << span_h << " h";
+    } else {
+      EXPECT_GE(zoomed, whole) << "results span " << span_h << " h";
+    }
+  }
 
   // The hand-tracker session's path is plotted.
   EXPECT_GE(page.value("trajectorySessionCharts", 0), 1);
