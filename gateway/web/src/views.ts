@@ -109,7 +109,7 @@ function minutesByActivity(summary: DailySummary | undefined): Map<string, numbe
 function todayText(summary: DailySummary | undefined): string {
   const by = minutesByActivity(summary);
   const total = [...by.values()].reduce((s, v) => s + v, 0);
-  if (total <= 0) return "no data yet";
+  if (total <= 0) return "nothing recorded today";
   const top = [...by.entries()]
     .sort((a, b) => b[1] - a[1])
     .slice(0, 3)
