@@ -223,6 +223,7 @@ TEST_F(PipelineE2E, SessionUploadedProcessedIntoEveryTableAndReprocessed) {
   const db::Job j = *db::GetJob(*conn_, *job);
   const std::string result = *db::GetJobResult(*conn_, *job);
   ASSERT_EQ(j.state, "done") << j.last_error << "\n" << result;
+  RecordProperty("job_result", result);  // per-step statuses, in --gtest_output=xml
   const json r = json::parse(result);
   std::map<std::string, std::string> step;
   for (const auto& st : r["steps"]) step[st["step"]] = st["status"].get<std::string>() + " " + st.value("message", "");
