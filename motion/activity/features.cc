@@ -84,24 +84,35 @@ void SeriesStats(const T* p, int n, int stride, float* out) {
   out[6] = static_cast<float>(hi - lo);
 }
 
-double Pearson(const float* a, const float* b, int n, int stride) {
-  double ma = 0, mb = 0;
+// Pearson correlations of the axis pairs xy, xz, yz of a 3-vector series, from the centred sums
+// of one pass (0 when an axis is flat). Centring on the first frame keeps the sums of squares
+// free of cancellation for signals with a large offset (gravity).
+void Correlations3(const float* p, int n, int stride, float* out) {
+  const double ox = p[0], oy = p[1], oz = p[2];
+  double sx = 0, sy = 0, sz = 0, sxx = 0, syy = 0, szz = 0, sxy = 0, sxz = 0, syz = 0;
   for (int i = 0; i < n; ++i) {
-    ma += a[static_cast<std::ptrdiff_t>(i) * stride];
-    mb += b[static_cast<std::ptrdiff_t>(i) * stride];
+    const float* f = p + static_cast<std::ptrdiff_t>(i) * stride;
+    const double x = f[0] - ox, y = f[1] - oy, z = f[2] - oz;
+    sx += x;
+    sy += y;
+    sz += z;
+    sxx += x * x;
+    syy += y * y;
+    szz += z * z;
+    sxy += x * y;
+    sxz += x * z;
+    syz += y * z;
   }
-  ma /= n;
-  mb /= n;
-  double sab = 0, saa = 0, sbb = 0;
-  for (int i = 0; i < n; ++i) {
-    const double da = a[static_cast<std::ptrdiff_t>(i) * stride] - ma;
-    const double db = b[static_cast<std::ptrdiff_t>(i) * stride] - mb;
-    sab += da * db;
-    saa += da * da;
-    sbb += db * db;
-  }
-  const double denom = std::sqrt(saa * sbb);
-  return denom > 1e-12 ? sab / denom : 0.0;
+  const double inv = 1.0 / n;
+  const double cxx = std::max(0.0, sxx - sx * sx * inv), cyy = std::max(0.0, syy - sy * sy * inv),
+               czz = std::max(0.0, szz - sz * sz * inv);
+  auto corr = [](double cab, double caa, double cbb) {
+    const double denom = std::sqrt(caa * cbb);
+    return static_cast<float>(denom > 1e-12 ? cab / denom : 0.0);
+  };
+  out[0] = corr(sxy - sx * sy * inv, cxx, cyy);
+  out[1] = corr(sxz - sx * sz * inv, cxx, czz);
+  out[2] = corr(syz - sy * sz * inv, cyy, czz);
 }
 
 std::string BandName(double lo, double hi) {
@@ -298,9 +309,8 @@ void FeatureExtractor::ComputeSensor(const SensorPlan& plan, const WindowSlice& 
   if (spec_.groups & kCorrelation) {
     for (int v = 0; v < nv; ++v) {
       const float* base = slice.data + defs[v].offset;
-      *out++ = static_cast<float>(Pearson(base, base + 1, n, stride));
-      *out++ = static_cast<float>(Pearson(base, base + 2, n, stride));
-      *out++ = static_cast<float>(Pearson(base + 1, base + 2, n, stride));
+      Correlations3(base, n, stride, out);
+      out += 3;
     }
   }
   if (spec_.groups & kSpectral) {
