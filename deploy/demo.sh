@@ -46,10 +46,10 @@ fi
 "$AMBULO" simulate "$DEMO/sessions" --patients "$PATIENTS" --days 1 --seed 7 >/dev/null
 SESSIONS=()
 for dir in "$DEMO"/sessions/*/*/; do
-  read -r patient session < <("$PY" -c 'import json,sys; m=json.load(open(sys.argv[1])); print(m["patient_id"], m["session_id"])' "$dir/session.json")
+  read -r patient session tz < <("$PY" -c 'import json,sys; m=json.load(open(sys.argv[1])); print(m["patient_id"], m["session_id"], m.get("timezone", "UTC"))' "$dir/session.json")
   tokfile="$DEMO/devices/$patient.json"
   if [ ! -s "$tokfile" ]; then
-    "$AMBULO" device add --patient "$patient" --study "$STUDY" --gateway "$GATEWAY" --data-dir "$DATA_DIR" --json > "$tokfile.tmp"
+    "$AMBULO" device add --patient "$patient" --study "$STUDY" --timezone "$tz" --gateway "$GATEWAY" --data-dir "$DATA_DIR" --json > "$tokfile.tmp"
     mv "$tokfile.tmp" "$tokfile"
     # Rehab compliance: every demo patient is prescribed 10 minutes of walking a day.
     "$AMBULO" prescribe --patient "$patient" --activity walking_normal --minutes 10 --data-dir "$DATA_DIR" >/dev/null
