@@ -562,8 +562,10 @@ StatusOr<CohortPage> GetCohort(Connection& conn, std::string_view study_id,
   if (!after.day.empty()) AMBULO_RETURN_IF_ERROR(ValidateDay(after.day, "page_token"));
   AMBULO_ASSIGN_OR_RETURN(
       Result r,
-      conn.Prepared(
-          "query_cohort",
+      // Not a named prepared statement: the extended protocol's unnamed statement is planned
+      // with the parameter values, while a cached generic plan misjudges the day range (seen: a
+      // 7-day cohort 5 s generic vs 0.1 s custom over 1,000 patients).
+      conn.Query(
           "WITH p AS (SELECT patient_id FROM study_patients WHERE study_id = $1::text), "
           "n AS (SELECT d.day, count(*) AS patients FROM daily_summaries d JOIN p USING (patient_id) "
           "WHERE d.day >= $2::date AND d.day <= $3::date AND d.day >= COALESCE(NULLIF($4::text, "
