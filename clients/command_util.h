@@ -9,6 +9,10 @@
 #include <string>
 #include <utility>
 
+#include <algorithm>
+#include <system_error>
+#include <vector>
+
 #include <CLI/CLI.hpp>
 
 #include "motion/core/status.h"
@@ -52,6 +56,24 @@ inline motion::Status WriteFile(const std::filesystem::path& path, const std::st
   out.close();
   if (!out) return motion::Internal("write failed: " + path.string());
   return motion::Status::Ok();
+}
+
+// Every session directory (a folder with session.json) at or under `root`, in path order: a single
+// session, a flat folder of sessions, or a tree such as `ambulo simulate`'s <patient>/<session>.
+inline motion::StatusOr<std::vector<std::filesystem::path>> FindSessionDirs(
+    const std::filesystem::path& root) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) return motion::NotFound(root.string() + " is not a directory");
+  std::vector<fs::path> dirs;
+  if (fs::exists(root / "session.json")) dirs.push_back(root);
+  for (fs::recursive_directory_iterator it(root, ec), end; !ec && it != end; it.increment(ec)) {
+    if (it->is_directory() && fs::exists(it->path() / "session.json")) dirs.push_back(it->path());
+  }
+  if (ec) return motion::NotFound(root.string() + ": " + ec.message());
+  std::sort(dirs.begin(), dirs.end());
+  if (dirs.empty()) return motion::NotFound("no session directories under " + root.string());
+  return dirs;
 }
 
 }  // namespace ambulo::cli

@@ -45,17 +45,10 @@ std::vector<std::string> SplitList(const std::string& s) {
 
 // Every session directory (a folder with session.json) under `root`, in path order.
 StatusOr<std::vector<motion::Session>> ReadSessionRoot(const fs::path& root) {
-  std::error_code ec;
-  if (!fs::is_directory(root, ec)) return motion::NotFound(root.string() + " is not a directory");
-  std::vector<fs::path> dirs;
-  if (fs::exists(root / "session.json")) dirs.push_back(root);
-  for (const auto& e : fs::recursive_directory_iterator(root)) {
-    if (e.is_directory() && fs::exists(e.path() / "session.json")) dirs.push_back(e.path());
-  }
-  std::sort(dirs.begin(), dirs.end());
-  if (dirs.empty()) return motion::NotFound("no session directories under " + root.string());
+  StatusOr<std::vector<fs::path>> dirs = FindSessionDirs(root);
+  if (!dirs.ok()) return dirs.status();
   std::vector<motion::Session> out;
-  for (const fs::path& d : dirs) {
+  for (const fs::path& d : *dirs) {
     StatusOr<motion::Session> s = storage::format::ReadSessionDir(d);
     if (!s.ok()) return Status(s.status().code(), d.string() + ": " + s.status().message());
     out.push_back(std::move(s).value());

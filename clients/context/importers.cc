@@ -434,17 +434,4 @@ StatusOr<ImportedSession> ReadContextSession(const fs::path& dir) {
   return s;
 }
 
-StatusOr<std::vector<fs::path>> FindSessionDirs(const fs::path& root) {
-  if (fs::exists(root / "session.json")) return std::vector<fs::path>{root};
-  std::vector<fs::path> out;
-  std::error_code ec;
-  for (const auto& e : fs::directory_iterator(root, ec)) {
-    if (e.is_directory() && fs::exists(e.path() / "session.json")) out.push_back(e.path());
-  }
-  if (ec) return motion::NotFound(root.string() + ": " + ec.message());
-  std::sort(out.begin(), out.end());
-  if (out.empty()) return motion::NotFound(root.string() + ": no session directories");
-  return out;
-}
-
 }  // namespace ambulo::cli::context

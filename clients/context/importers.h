@@ -8,6 +8,7 @@
 #include <string_view>
 #include <vector>
 
+#include "clients/command_util.h"  // FindSessionDirs
 #include "motion/core/session.h"
 #include "motion/core/status.h"
 
@@ -54,9 +55,5 @@ motion::Status WriteImportedSession(const ImportedSession& s, const std::filesys
 // Reads session.json, wifi.csv, audio.csv and labels.csv of one session directory with the
 // storage/format parsers (the IMU files are not needed for context and are not read).
 motion::StatusOr<ImportedSession> ReadContextSession(const std::filesystem::path& dir);
-
-// All session directories (those holding session.json) directly under `root`, or `root` itself
-// when it is one, sorted by path.
-motion::StatusOr<std::vector<std::filesystem::path>> FindSessionDirs(const std::filesystem::path& root);
 
 }  // namespace ambulo::cli::context
