@@ -13,6 +13,7 @@ PACKAGES=(
   libzstd-dev liblzma-dev zlib1g-dev libssl-dev
   python3 python3-grpcio python3-sklearn python3-numpy
   chromium
+  ccache curl python3-yaml docker-compose prometheus
 )
 # The dashboard is bundled with npm at build time; any Node.js >= 18 with npm will do (Debian's
 # nodejs + npm, or an existing install from elsewhere).

@@ -9,4 +9,11 @@ bash "$ROOT/deploy/install-deps.sh"
 bash "$ROOT/deploy/build.sh"
 export AMBULO_DATA=${AMBULO_DATA:-$(cd "$ROOT/.." && pwd)/shared/data}
 cd "$BUILD"
-ctest --output-on-failure --timeout 600 -j1 "$@"
+# The containerized integration test (label `containers`: container images, compose stack,
+# ~10 min with a warm cache, needs root for dockerd) runs only when asked:
+# AMBULO_TEST_CONTAINERS=1 bash deploy/test.sh, or `ctest -L containers` in build/.
+if [ "${AMBULO_TEST_CONTAINERS:-0}" = 1 ]; then
+  ctest --output-on-failure --timeout 2400 -j1 "$@"
+else
+  ctest --output-on-failure --timeout 600 -j1 -LE containers "$@"
+fi

@@ -115,7 +115,7 @@ int main(int argc, char** argv) {
       sessions = OrDie(ambulo::cli::context::ImportExtraSensory(extrasensory), "extrasensory");
       root = extrasensory;
     } else {
-      for (const auto& dir : OrDie(ambulo::cli::context::FindSessionDirs(root), "root")) {
+      for (const auto& dir : OrDie(ambulo::cli::FindSessionDirs(root), "root")) {
         sessions.push_back(OrDie(ambulo::cli::context::ReadContextSession(dir), "session"));
       }
     }
