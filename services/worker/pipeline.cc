@@ -130,6 +130,9 @@ ServiceStubs ServiceStubs::Connect(const std::string& context_addr,
     grpc::ChannelArguments args;
     args.SetMaxReceiveMessageSize(256 << 20);
     args.SetMaxSendMessageSize(256 << 20);
+    // Spread calls over every address a name resolves to (e.g. dns:///activity:50062 on a
+    // Kubernetes headless Service), not only the first one (gRPC's default pick_first).
+    args.SetLoadBalancingPolicyName("round_robin");
     return grpc::CreateCustomChannel(addr, grpc::InsecureChannelCredentials(), args);
   };
   ServiceStubs s;
