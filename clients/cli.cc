@@ -20,30 +20,12 @@
 #include "storage/db/migrate.h"
 #include "storage/format/session_dir.h"
 
-#if defined(AMBULO_HAVE_CLI_ACTIVITY) && __has_include("clients/activity/commands.h")
 #include "clients/activity/commands.h"
-#define AMBULO_REGISTER_ACTIVITY 1
-#endif
-#if defined(AMBULO_HAVE_CLI_CONTEXT) && __has_include("clients/context/commands.h")
-#include "clients/context/commands.h"
-#define AMBULO_REGISTER_CONTEXT 1
-#endif
-#if defined(AMBULO_HAVE_CLI_TRAJECTORY) && __has_include("clients/trajectory/commands.h")
-#include "clients/trajectory/commands.h"
-#define AMBULO_REGISTER_TRAJECTORY 1
-#endif
-#if defined(AMBULO_HAVE_CLI_CALIBRATION) && __has_include("clients/calibration/commands.h")
 #include "clients/calibration/commands.h"
-#define AMBULO_REGISTER_CALIBRATION 1
-#endif
-#if defined(AMBULO_HAVE_CLI_PIPELINE) && __has_include("clients/pipeline/commands.h")
+#include "clients/context/commands.h"
 #include "clients/pipeline/commands.h"
-#define AMBULO_REGISTER_PIPELINE 1
-#endif
-#if defined(AMBULO_HAVE_CLI_QUERY) && __has_include("clients/query/commands.h")
 #include "clients/query/commands.h"
-#define AMBULO_REGISTER_QUERY 1
-#endif
+#include "clients/trajectory/commands.h"
 
 namespace ambulo::cli {
 namespace {
@@ -578,24 +560,12 @@ void RegisterCommands(CLI::App& app, int* exit_code) {
   RegisterExport(app, exit_code);
   RegisterMigrate(app, exit_code);
   RegisterSimulate(app, exit_code);
-#ifdef AMBULO_REGISTER_ACTIVITY
   activity::RegisterActivityCommands(app);
-#endif
-#ifdef AMBULO_REGISTER_CONTEXT
   context::RegisterContextCommands(app);
-#endif
-#ifdef AMBULO_REGISTER_TRAJECTORY
   trajectory::RegisterTrajectoryCommands(app);
-#endif
-#ifdef AMBULO_REGISTER_CALIBRATION
   calibration::RegisterCalibrationCommands(app);
-#endif
-#ifdef AMBULO_REGISTER_PIPELINE
   pipeline::RegisterPipelineCommands(app);
-#endif
-#ifdef AMBULO_REGISTER_QUERY
   query::RegisterQueryCommands(app);
-#endif
 }
 
 int Main(int argc, char** argv) {
